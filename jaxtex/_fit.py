@@ -339,8 +339,13 @@ class HomographyFit(eqx.Module):
 
 
 def _report(H, result, finite, degenerate, *, throw, nonfinite, undetermined, not_converged, failed):
-    """The zero matrix where the data gave no homography; with `throw`, the error for each failure."""
-    H = jnp.where((result == RESULTS.singular) | (result == RESULTS.nonfinite_input), jnp.zeros_like(H), H)
+    """Zeros where the data gave no fit; with `throw`, the error for each failure.
+
+    `H` is the fitted value: a homography, or any pytree of arrays (the
+    fitted fields of a pose), every leaf of which becomes zeros.
+    """
+    nothing = (result == RESULTS.singular) | (result == RESULTS.nonfinite_input)
+    H = jax.tree_util.tree_map(lambda x: jnp.where(nothing, jnp.zeros_like(x), x), H)
     if throw:
         H = eqx.error_if(H, ~finite, nonfinite)
         H = eqx.error_if(H, finite & degenerate, undetermined)
