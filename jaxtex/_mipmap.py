@@ -24,6 +24,7 @@ offsets, so a lookup at a per-pixel level is one gather per tap whatever the
 level — no evaluation of every level for every pixel.
 """
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -184,15 +185,31 @@ def _bilinear_at(mipmap, level, uv, wrap, border):
     return _Level(mipmap, level).lookup(uv, filter="bilinear", wrap=wrap, border=border)
 
 
-def _trilinear(mipmap, lam, uv, wrap, border):
-    """Bilinear on ⌊λ⌋ and ⌊λ⌋ + 1, blended linearly (differentiable in λ)."""
+# The lookups below are written for arrays of any leading shape (uv `(..., 2)`,
+# J `(..., 2, 2)`, per-point levels `(...)`), so that one implementation serves
+# `sample_mipmap` and the whole-block passes of `warp_backward`.
+
+
+def _trilinear_levels(mipmap, lam):
+    """The two levels ⌊λ⌋, ⌊λ⌋ + 1 of a trilinear lookup and the blend λ − ⌊λ⌋ (differentiable in λ)."""
     lower = jnp.floor(lam)
     t = lam - lower
     lower = lower.astype(jnp.int32)
     upper = jnp.minimum(lower + 1, mipmap.num_levels - 1)
-    a = _bilinear_at(mipmap, lower, uv, wrap, border)
-    b = _bilinear_at(mipmap, upper, uv, wrap, border)
-    return a + t * (b - a)
+    return _Level(mipmap, lower), _Level(mipmap, upper), t
+
+
+def _trilinear_at(levels, uv, wrap, border):
+    """Bilinear on both levels of `_trilinear_levels`, blended linearly."""
+    lower, upper, t = levels
+    a = lower.lookup(uv, filter="bilinear", wrap=wrap, border=border)
+    b = upper.lookup(uv, filter="bilinear", wrap=wrap, border=border)
+    return a + t[..., None] * (b - a)
+
+
+def _trilinear(mipmap, lam, uv, wrap, border):
+    """Bilinear on ⌊λ⌋ and ⌊λ⌋ + 1, blended linearly (differentiable in λ)."""
+    return _trilinear_at(_trilinear_levels(mipmap, lam), uv, wrap, border)
 
 
 def _major_axis(J, axes):
@@ -200,28 +217,42 @@ def _major_axis(J, axes):
     if axes == "columns":
         # EXT_texture_filter_anisotropic: P_x, P_y are the column norms, the
         # major axis the longer column. Not rotation invariant.
-        px = safe_sqrt(J[0, 0] ** 2 + J[1, 0] ** 2)
-        py = safe_sqrt(J[0, 1] ** 2 + J[1, 1] ** 2)
-        return jnp.maximum(px, py), jnp.minimum(px, py), jnp.where(px >= py, J[:, 0], J[:, 1])
+        px = safe_sqrt(J[..., 0, 0] ** 2 + J[..., 1, 0] ** 2)
+        py = safe_sqrt(J[..., 0, 1] ** 2 + J[..., 1, 1] ** 2)
+        major = jnp.where((px >= py)[..., None], J[..., :, 0], J[..., :, 1])
+        return jnp.maximum(px, py), jnp.minimum(px, py), major
     # The footprint ellipse's true axes: σ₁ ≥ σ₂, the major axis along the
     # left singular vector of σ₁, the eigenvector of J Jᵀ = [[a, b], [b, c]]
     # at angle ½ atan2(2b, a − c).
     s1, s2 = singular_values(J)
-    a = J[0, 0] ** 2 + J[0, 1] ** 2
-    b = J[0, 0] * J[1, 0] + J[0, 1] * J[1, 1]
-    c = J[1, 0] ** 2 + J[1, 1] ** 2
+    a = J[..., 0, 0] ** 2 + J[..., 0, 1] ** 2
+    b = J[..., 0, 0] * J[..., 1, 0] + J[..., 0, 1] * J[..., 1, 1]
+    c = J[..., 1, 0] ** 2 + J[..., 1, 1] ** 2
     round_ = (b == 0) & (a == c)  # isotropic: any direction is the major axis
     theta = 0.5 * jnp.arctan2(jnp.where(round_, 0.0, 2 * b), jnp.where(round_, 1.0, a - c))
-    return s1, s2, s1 * jnp.stack([jnp.cos(theta), jnp.sin(theta)])
+    return s1, s2, s1[..., None] * jnp.stack([jnp.cos(theta), jnp.sin(theta)], axis=-1)
+
+
+def _where_needed(needed, branch, zero):
+    """`branch()` where some point needs it, else `zero` — skipped at run time when none does.
+
+    Probes and scan lines past every point's own count are masked anyway;
+    `lax.cond` on "any point needs it" saves their work for the whole batch
+    (a block of a warp, a `sample_mipmap` call), keeping results, jit, vmap
+    (where it becomes a select) and reverse-mode gradients unchanged.
+    """
+    return jax.lax.cond(jnp.any(needed), branch, lambda: zero)
 
 
 def _anisotropic(mipmap, uv, J_uv, J, wrap, border, max_anisotropy, axes):
     """GL anisotropic filtering: N = min(⌈P_max/P_min⌉, max) trilinear probes at log2(P_max/N).
 
     The probes are spread evenly over the major axis (its full length, one
-    pixel's footprint), each weighted 1/N. The static loop runs
-    `max_anisotropy` probes and masks those past N. Under magnification
-    (P_max ≤ 1 texel) this is one probe at level 0: bilinear.
+    pixel's footprint), each weighted 1/N. The static loop runs up to
+    `max_anisotropy` probes, masks those past N, and skips probe k at run
+    time when no point of the batch has N > k. All probes share their two
+    levels. Under magnification (P_max ≤ 1 texel) this is one probe at
+    level 0: bilinear.
     """
     p_max, p_min, axis_texels = _major_axis(J, axes)
     ratio = safe_divide(p_max, p_min, fallback=float(max_anisotropy))
@@ -233,15 +264,20 @@ def _anisotropic(mipmap, uv, J_uv, J, wrap, border, max_anisotropy, axes):
     count = jnp.clip(jnp.ceil(ratio), 1, max_anisotropy)
     count = jnp.where(p_max <= 1, 1.0, count)
     lam = log2_clamped(safe_divide(p_max, count), 0.0, mipmap.num_levels)
+    levels = _trilinear_levels(mipmap, lam)
     height, width = mipmap.shapes[0]
-    axis_uv = jnp.stack([axis_texels[0] / width, axis_texels[1] / height])
-    total = 0.0
-    for k in range(max_anisotropy):
+    axis_uv = jnp.stack([axis_texels[..., 0] / width, axis_texels[..., 1] / height], axis=-1)
+
+    def probe(k):
         active = k < count
         offset = safe_divide(k + 0.5, count) - 0.5
-        probe = _trilinear(mipmap, lam, uv + offset * axis_uv, wrap, border)
-        total = total + jnp.where(active, probe, 0.0)
-    return total / count
+        value = _trilinear_at(levels, uv + offset[..., None] * axis_uv, wrap, border)
+        return jnp.where(active[..., None], value, 0.0)
+
+    total = probe(0)  # N ≥ 1 everywhere
+    for k in range(1, max_anisotropy):
+        total = total + _where_needed(k < count, functools.partial(probe, k), jnp.zeros_like(total))
+    return total / count[..., None]
 
 
 def _ewa_bounds(max_anisotropy: int) -> tuple[tuple[int, int], tuple[int, int]]:
@@ -262,7 +298,12 @@ def _ewa_bounds(max_anisotropy: int) -> tuple[tuple[int, int], tuple[int, int]]:
 
 
 def ewa_tap_count(max_anisotropy: int) -> int:
-    """The static number of texel taps one EWA lookup evaluates (both levels)."""
+    """The static number of texel taps one EWA lookup evaluates at most (both levels).
+
+    Scan lines that miss the ellipse of every point of a batch are skipped
+    at run time, so this is a bound, reached where the footprint is as
+    eccentric as the clamp allows.
+    """
     check_max_anisotropy(max_anisotropy)
     return sum((2 * lines + 1) * (2 * chord + 1) for lines, chord in _ewa_bounds(max_anisotropy))
 
@@ -278,11 +319,14 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
     (whose area grows with the square of the major axis when the ellipse is
     diagonal), taps run along scan lines of the longer of s and t, each line
     over its chord only: lines × chord is bounded by the ellipse's area.
+    A line at distance dq from the centre meets the ellipse iff dq² < α (the
+    form's minimum on it is F dq²/α); lines that meet no point's ellipse are
+    skipped.
     """
     lines_half, chord_half = bounds
     L = _Level(mipmap, level)
     height, width = L.height, L.width
-    scale = jnp.stack([width, height]).astype(uv.dtype)
+    scale = jnp.stack([width, height], axis=-1).astype(uv.dtype)
     centre = uv * scale - 0.5
     # Bring the centre near the level before the taps' integer conversion, as
     # `interpolate` does: periodic wraps by whole periods (the same texels,
@@ -291,12 +335,13 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
     # beyond the int32 range saturated and `repeat`/`mirror` fetched the
     # wrong texels (regression test: test_ewa_far_coordinates_wrap_periodically).
     centre = jnp.stack(
-        [_reduce(centre[0], width, wrap, lines_half), _reduce(centre[1], height, wrap, lines_half)]
+        [_reduce(centre[..., 0], width, wrap, lines_half), _reduce(centre[..., 1], height, wrap, lines_half)],
+        axis=-1,
     )
     d0, d1 = d0 * scale, d1 * scale
-    a_ = d0[1] ** 2 + d1[1] ** 2 + 1
-    b_ = -2 * (d0[0] * d0[1] + d1[0] * d1[1])
-    c_ = d0[0] ** 2 + d1[0] ** 2 + 1
+    a_ = d0[..., 1] ** 2 + d1[..., 1] ** 2 + 1
+    b_ = -2 * (d0[..., 0] * d0[..., 1] + d1[..., 0] * d1[..., 1])
+    c_ = d0[..., 0] ** 2 + d1[..., 0] ** 2 + 1
     # The form's matrix is adj(S + I) for S = [d0 d1][d0 d1]ᵀ, so the
     # ellipse's extent along t is √A′ and along s is √C′. Scan along the
     # longer one: lines of constant t (rows) when A′ ≥ C′.
@@ -307,45 +352,55 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
     gamma = jnp.where(by_rows, c_, a_)
     beta = b_
     F = a_ * c_ - b_ * b_ / 4
-    p0 = jnp.where(by_rows, centre[0], centre[1])
-    q0 = jnp.where(by_rows, centre[1], centre[0])
+    p0 = jnp.where(by_rows, centre[..., 0], centre[..., 1])
+    q0 = jnp.where(by_rows, centre[..., 1], centre[..., 0])
     fix = WRAPS[wrap][0]
     offset, buffer = L._table(mipmap.offsets), mipmap.buffer
-    chord = jnp.arange(-chord_half, chord_half + 1)
+    chord = jnp.arange(-chord_half, chord_half + 1).reshape((1,) * (uv.ndim - 1) + (-1,))
+    # Each line's ints broadcast against the chord axis.
+    by_rows_, width_, height_, offset_ = (x[..., None] for x in (by_rows, width, height, offset))
 
     def line(k, carry):
-        total, weight_sum = carry
         q = jnp.round(q0) + k - lines_half
         dq = q - q0
-        # Chord centre: the p minimizing the form on this line.
-        p_mid = p0 - beta * dq / (2 * alpha)
-        p = jnp.round(p_mid) + chord
-        dp = p - p0
-        r2 = (alpha * dp * dp + beta * dp * dq + gamma * dq * dq) / F
-        w = jnp.where(r2 < 1, jnp.exp(-EWA_ALPHA * r2) - math.exp(-EWA_ALPHA), 0.0)
-        s = jnp.where(by_rows, p, q).astype(jnp.int32)
-        t = jnp.where(by_rows, q, p).astype(jnp.int32)
-        inside = (s >= 0) & (s < width) & (t >= 0) & (t < height)
-        texel = buffer.at[offset + fix(t, height) * width + fix(s, width)].get(mode="promise_in_bounds")
-        if wrap == "border":
-            texel = jnp.where(inside[:, None], texel, jnp.broadcast_to(border, texel.shape))
-        return total + jnp.sum(w[:, None] * texel, axis=0), weight_sum + jnp.sum(w)
 
-    zero = jnp.zeros((mipmap.channels,), mipmap.buffer.dtype)
-    total, weight_sum = jax.lax.fori_loop(0, 2 * lines_half + 1, line, (zero, jnp.zeros((), zero.dtype)))
+        def taps():
+            total, weight_sum = carry
+            # Chord centre: the p minimizing the form on this line.
+            p_mid = p0 - beta * dq / (2 * alpha)
+            p = jnp.round(p_mid)[..., None] + chord
+            dp = p - p0[..., None]
+            r2 = (alpha[..., None] * dp * dp + (beta * dq)[..., None] * dp + (gamma * dq * dq)[..., None]) / F[
+                ..., None
+            ]
+            w = jnp.where(r2 < 1, jnp.exp(-EWA_ALPHA * r2) - math.exp(-EWA_ALPHA), 0.0)
+            s = jnp.where(by_rows_, p, q[..., None]).astype(jnp.int32)
+            t = jnp.where(by_rows_, q[..., None], p).astype(jnp.int32)
+            inside = (s >= 0) & (s < width_) & (t >= 0) & (t < height_)
+            texel = buffer.at[offset_ + fix(t, height_) * width_ + fix(s, width_)].get(mode="promise_in_bounds")
+            if wrap == "border":
+                texel = jnp.where(inside[..., None], texel, jnp.broadcast_to(border, texel.shape))
+            return total + jnp.sum(w[..., None] * texel, axis=-2), weight_sum + jnp.sum(w, axis=-1)
+
+        return _where_needed(dq * dq < alpha, taps, carry)
+
+    zero = jnp.zeros(uv.shape[:-1] + (mipmap.channels,), mipmap.buffer.dtype)
+    total, weight_sum = jax.lax.fori_loop(
+        0, 2 * lines_half + 1, line, (zero, jnp.zeros(uv.shape[:-1], zero.dtype))
+    )
     # The ellipse contains the unit disc around the centre (the +1 term), and
     # every point lies within √½ of a texel centre, so some weight is
     # positive; the guard only keeps a non-finite footprint finite.
-    return safe_divide(total, weight_sum)
+    return safe_divide(total, weight_sum[..., None])
 
 
 def _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy):
     """EWA on two levels, blended (pbrt-v4 MIPMap::Filter with FilterFunction::EWA)."""
     height, width = mipmap.shapes[0]
-    d0, d1 = J_uv[:, 0], J_uv[:, 1]
-    len0 = safe_sqrt(J[0, 0] ** 2 + J[1, 0] ** 2)
-    len1 = safe_sqrt(J[0, 1] ** 2 + J[1, 1] ** 2)
-    swap = len0 < len1
+    d0, d1 = J_uv[..., :, 0], J_uv[..., :, 1]
+    len0 = safe_sqrt(J[..., 0, 0] ** 2 + J[..., 1, 0] ** 2)
+    len1 = safe_sqrt(J[..., 0, 1] ** 2 + J[..., 1, 1] ** 2)
+    swap = (len0 < len1)[..., None]
     major, minor = jnp.where(swap, d1, d0), jnp.where(swap, d0, d1)
     major_len, minor_len = jnp.maximum(len0, len1), jnp.minimum(len0, len1)
     # Clamp the eccentricity by growing the minor axis to major / max_anisotropy.
@@ -353,10 +408,14 @@ def _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy):
     # (in texels, converted back to uv).
     target = major_len / max_anisotropy
     grow = minor_len < target
-    perpendicular = jnp.stack([-major[1] * height / width, major[0] * width / height])
-    perpendicular_len = safe_sqrt((perpendicular[0] * width) ** 2 + (perpendicular[1] * height) ** 2)
-    unit = jnp.where(minor_len > 0, safe_divide(minor, minor_len), safe_divide(perpendicular, perpendicular_len))
-    minor = jnp.where(grow, target * unit, minor)
+    perpendicular = jnp.stack([-major[..., 1] * height / width, major[..., 0] * width / height], axis=-1)
+    perpendicular_len = safe_sqrt((perpendicular[..., 0] * width) ** 2 + (perpendicular[..., 1] * height) ** 2)
+    unit = jnp.where(
+        (minor_len > 0)[..., None],
+        safe_divide(minor, minor_len[..., None]),
+        safe_divide(perpendicular, perpendicular_len[..., None]),
+    )
+    minor = jnp.where(grow[..., None], target[..., None] * unit, minor)
     minor_len = jnp.maximum(minor_len, target)
     # Level: the clamped minor axis spans about one texel.
     lam = log2_clamped(minor_len, 0.0, mipmap.num_levels)
@@ -367,12 +426,32 @@ def _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy):
     fine_bounds, coarse_bounds = _ewa_bounds(max_anisotropy)
     a = _ewa_level(mipmap, lower, uv, major, minor, wrap, border, fine_bounds)
     b = _ewa_level(mipmap, upper, uv, major, minor, wrap, border, coarse_bounds)
-    ewa = a + t * (b - a)
+    ewa = a + t[..., None] * (b - a)
     # Magnification: below a texel the Gaussian would blur, so hand over to
     # bilinear at level 0, smoothly while the major axis grows from 1 to 2 texels.
     blend = jnp.clip(log2_clamped(major_len, 0.0, 2.0), 0, 1)
     bilinear = _bilinear_at(mipmap, jnp.zeros((), jnp.int32), uv, wrap, border)
-    return bilinear + blend * (ewa - bilinear)
+    return bilinear + blend[..., None] * (ewa - bilinear)
+
+
+def filtered_lookup(mipmap, uv, J_uv, *, filter, max_anisotropy, lod_bias, measure, axes, wrap, border):
+    """`sample_mipmap`'s lookup on arrays of any leading shape, options checked and dtypes agreed.
+
+    `uv (..., 2)`, `J_uv (..., 2, 2)`, `border (C,)`; all of one float dtype.
+    The one implementation behind `sample_mipmap` and `warp_backward`'s
+    filtered blocks.
+    """
+    J = texel_jacobian(J_uv, mipmap.shapes[0])
+    if filter in FILTERS:
+        return _Level(mipmap, jnp.zeros((), jnp.int32)).lookup(uv, filter=filter, wrap=wrap, border=border)
+    if filter == "anisotropic":
+        return _anisotropic(mipmap, uv, J_uv, J, wrap, border, max_anisotropy, axes)
+    if filter == "ewa":
+        return _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy)
+    lam = log2_clamped(MEASURES[measure](J), lod_bias, mipmap.num_levels)
+    if filter == "nearest_mipmap":
+        return _bilinear_at(mipmap, jnp.round(lam).astype(jnp.int32), uv, wrap, border)
+    return _trilinear(mipmap, lam, uv, wrap, border)
 
 
 def check_mip_options(filter, wrap, measure, axes, max_anisotropy):
@@ -410,8 +489,9 @@ def sample_mipmap(
     - `filter`: one of `"nearest"`, `"bilinear"`, `"bicubic"` (level 0 only),
       `"nearest_mipmap"`, `"trilinear"`, `"anisotropic"`, `"ewa"`.
     - `max_anisotropy`: static cap on the footprint's axis ratio (anisotropic:
-      the number of probes, all evaluated, masked past N; EWA: the clamp of
-      the ellipse, which fixes its static tap bound `ewa_tap_count`).
+      the number of probes, masked past each point's N and skipped where no
+      point of the call needs them; EWA: the clamp of the ellipse, which
+      fixes its static tap bound `ewa_tap_count`).
     - `lod_bias`: added to λ (trilinear, nearest_mipmap).
     - `measure`: footprint size for trilinear/nearest_mipmap: `"gl"`,
       `"singular"`, `"pbrt"` (see `jaxtex.mip_level`).
@@ -433,21 +513,17 @@ def sample_mipmap(
     mipmap = jax.tree_util.tree_map(lambda b: b.astype(dtype), mipmap)
     lod_bias = jnp.asarray(lod_bias, dtype)
 
-    def one(args):
-        uv, J_uv = args
-        J = texel_jacobian(J_uv, mipmap.shapes[0])
-        if filter in FILTERS:
-            return _Level(mipmap, jnp.zeros((), jnp.int32)).lookup(uv, filter=filter, wrap=wrap, border=border)
-        if filter == "anisotropic":
-            return _anisotropic(mipmap, uv, J_uv, J, wrap, border, max_anisotropy, axes)
-        if filter == "ewa":
-            return _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy)
-        lam = log2_clamped(MEASURES[measure](J), lod_bias, mipmap.num_levels)
-        if filter == "nearest_mipmap":
-            return _bilinear_at(mipmap, jnp.round(lam).astype(jnp.int32), uv, wrap, border)
-        return _trilinear(mipmap, lam, uv, wrap, border)
-
-    batch = uv.shape[:-1]
-    flat = (uv.astype(dtype).reshape(-1, 2), jacobian.astype(dtype).reshape(-1, 2, 2))
-    return jax.vmap(one)(flat).reshape(batch + (mipmap.channels,))
+    value = filtered_lookup(
+        mipmap,
+        uv.astype(dtype),
+        jacobian.astype(dtype),
+        filter=filter,
+        max_anisotropy=max_anisotropy,
+        lod_bias=lod_bias,
+        measure=measure,
+        axes=axes,
+        wrap=wrap,
+        border=border,
+    )
+    return value.reshape(uv.shape[:-1] + (mipmap.channels,))
 

@@ -57,9 +57,26 @@ FILTERS: dict[str, tuple[Callable, int]] = {
 }
 
 
+def _mod(i, n):
+    """`i mod n` of int32 indices, n > 0 static or traced (a MIP level's size per point).
+
+    Integer division by a traced divisor has no vector instruction (XLA's CPU
+    backend divides element by element: it made a `repeat` lookup at a traced
+    level ~3× slower than at a static one). The quotient is taken in float32
+    instead and corrected once, which is exact for |i| < 2²³ — the indices
+    here are taps of coordinates already reduced to within a few periods.
+    """
+    if isinstance(n, int):
+        return jnp.mod(i, n)
+    q = jnp.floor(i.astype(jnp.float32) / n.astype(jnp.float32)).astype(i.dtype)
+    r = i - q * n
+    r = jnp.where(r < 0, r + n, r)
+    return jnp.where(r >= n, r - n, r)
+
+
 def _mirror(i, n):
     # GL_MIRRORED_REPEAT / numpy "symmetric": ... 1 0 | 0 1 … n−1 | n−1 … 0 | 0 1 …
-    j = jnp.mod(i, 2 * n)
+    j = _mod(i, 2 * n)
     return jnp.where(j >= n, 2 * n - 1 - j, j)
 
 
@@ -67,7 +84,7 @@ def _mirror(i, n):
 WRAPS: dict[str, tuple[Callable, Callable | None]] = {
     "clamp": (lambda i, n: jnp.clip(i, 0, n - 1), None),
     "border": (lambda i, n: jnp.clip(i, 0, n - 1), None),
-    "repeat": (jnp.mod, lambda n: n),
+    "repeat": (_mod, lambda n: n),
     "mirror": (_mirror, lambda n: 2 * n),
 }
 
