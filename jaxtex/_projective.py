@@ -29,6 +29,63 @@ def _det2(a, b, c, d):
     return a * d - b * c
 
 
+# The closed forms below work on a 3×3 matrix as a tuple of rows of scalars
+# (arrays of the batch shape under vmap) and stack only at the end: XLA then
+# fuses a whole batched quad → H into one elementwise loop, where stacked
+# (…, 3, 3) intermediates, `jnp.cross` and a 3×3 matmul each became kernels
+# of their own (2× slower at 10,000 quads).
+
+
+def _rows(H):
+    return tuple(tuple(H[i, j] for j in range(3)) for i in range(3))
+
+
+def _matmul(A, B):
+    return tuple(tuple(sum(A[i][k] * B[k][j] for k in range(3)) for j in range(3)) for i in range(3))
+
+
+def _scaled(rows, s):
+    return tuple(tuple(s * entry for entry in row) for row in rows)
+
+
+def _cofactors(H):
+    """The cofactor matrix C of H: row i is the cross product of rows i+1 and i+2.
+
+    adj(H) = Cᵀ = det(H) H⁻¹ (Wolberg's A′ is the same matrix for row vectors),
+    and det(H) = H₀ · C₀.
+    """
+
+    def cross(a, b):
+        return (_det2(a[1], a[2], b[1], b[2]), _det2(a[2], a[0], b[2], b[0]), _det2(a[0], a[1], b[0], b[1]))
+
+    return tuple(cross(H[(i + 1) % 3], H[(i + 2) % 3]) for i in range(3))
+
+
+def _oriented_adjugate(H):
+    """sign(det H) · adj(H): H⁻¹ up to a positive factor; zero where H is singular."""
+    cof = _cofactors(H)
+    sign = jnp.sign(sum(H[0][k] * cof[0][k] for k in range(3)))
+    return _scaled(tuple(zip(*cof)), sign)
+
+
+def _normalized(H):
+    """`normalize_homography` of a matrix given as rows of scalars.
+
+    The nine entries are stacked once into a flat vector, and the scale is
+    computed from that vector: written on the scalars, XLA recomputed every
+    entry in each consumer (the Frobenius norm, the reciprocal, each output
+    entry), 1.8× slower at 10,000 quads.
+    """
+    m = jnp.stack([entry for row in H for entry in row])
+    s = jnp.abs(m[8])
+    front = s > 0
+    scale = jnp.where(front, s, safe_sqrt(jnp.sum(m * m)))
+    out = m * safe_divide(jnp.ones_like(scale), scale)
+    # H[2, 2] / |H[2, 2]| is ±1 exactly, but the reciprocal may be an ulp off:
+    # set the entry (its derivative is 0 either way).
+    return jnp.where(front, out.at[8].set(jnp.sign(m[8])), out).reshape(3, 3)
+
+
 def normalize_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
     """Scale H by a positive factor so that `H[2, 2] = ±1`, keeping its orientation.
 
@@ -37,13 +94,37 @@ def normalize_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
     """
     H = jnp.asarray(H)
     check_shape("H", H, (3, 3))
-    H = H.astype(float_dtype(H))
-    s = jnp.abs(H[2, 2])
-    scale = jnp.where(s > 0, s, safe_sqrt(jnp.sum(H * H)))
-    out = safe_divide(H, scale)
-    # H[2, 2] / |H[2, 2]| is ±1 exactly, but XLA may divide by multiplying with
-    # the reciprocal, an ulp off: set the entry (its derivative is 0 either way).
-    return jnp.where(s > 0, out.at[2, 2].set(jnp.sign(H[2, 2])), out)
+    return _normalized(_rows(H.astype(float_dtype(H))))
+
+
+def _check_quad(name, quad):
+    quad = jnp.asarray(quad)
+    check_shape(name, quad, (4, 2))
+    return quad.astype(float_dtype(quad))
+
+
+def _heckbert(quad):
+    """Rows of `square_to_quad(quad)` (see there); the zero matrix where D = 0."""
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = _rows_of_quad(quad)
+    dx1, dy1 = x1 - x2, y1 - y2
+    dx2, dy2 = x3 - x2, y3 - y2
+    dx3, dy3 = x0 - x1 + x2 - x3, y0 - y1 + y2 - y3
+    den = _det2(dx1, dx2, dy1, dy2)
+    a13 = safe_divide(_det2(dx3, dx2, dy3, dy2), den)
+    a23 = safe_divide(_det2(dx1, dx3, dy1, dy3), den)
+    # Row-vector matrix M exactly as published ...
+    M = (
+        (x1 - x0 + a13 * x1, y1 - y0 + a13 * y1, a13),
+        (x3 - x0 + a23 * x3, y3 - y0 + a23 * y3, a23),
+        (x0, y0, jnp.ones_like(x0)),
+    )
+    # ... and the one transpose to the column-vector convention.
+    H = tuple(zip(*M))
+    return _scaled(H, jnp.where(den != 0, 1, 0).astype(x0.dtype))
+
+
+def _rows_of_quad(quad):
+    return tuple((quad[k, 0], quad[k, 1]) for k in range(4))
 
 
 def square_to_quad(quad: Float[ArrayLike, "4 2"]) -> Float[Array, "3 3"]:
@@ -72,38 +153,8 @@ def square_to_quad(quad: Float[ArrayLike, "4 2"]) -> Float[Array, "3 3"]:
     (w = 0, so points are invalid and warps give their border value), with
     zero gradients. `quad_is_valid` tells these and the other bad quads apart.
     """
-    quad = jnp.asarray(quad)
-    check_shape("quad", quad, (4, 2))
-    dtype = float_dtype(quad)
-    quad = quad.astype(dtype)
-    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = quad[0], quad[1], quad[2], quad[3]
-    dx1, dy1 = x1 - x2, y1 - y2
-    dx2, dy2 = x3 - x2, y3 - y2
-    dx3, dy3 = x0 - x1 + x2 - x3, y0 - y1 + y2 - y3
-    den = _det2(dx1, dx2, dy1, dy2)
-    ok = den != 0
-    a13 = safe_divide(_det2(dx3, dx2, dy3, dy2), den)
-    a23 = safe_divide(_det2(dx1, dx3, dy1, dy3), den)
-    # Row-vector matrix M exactly as published ...
-    M = jnp.stack(
-        [
-            jnp.stack([x1 - x0 + a13 * x1, y1 - y0 + a13 * y1, a13]),
-            jnp.stack([x3 - x0 + a23 * x3, y3 - y0 + a23 * y3, a23]),
-            jnp.stack([x0, y0, jnp.ones_like(x0)]),
-        ]
-    )
-    # ... and the one transpose to the column-vector convention.
-    H = M.T
-    return jnp.where(ok, H, jnp.zeros_like(H))
-
-
-def _cofactors(H):
-    """The cofactor matrix C of H: row i is the cross product of rows i+1 and i+2.
-
-    adj(H) = Cᵀ = det(H) H⁻¹ (Wolberg's A′ is the same matrix for row vectors),
-    and det(H) = H₀ · C₀.
-    """
-    return jnp.stack([jnp.cross(H[(i + 1) % 3], H[(i + 2) % 3]) for i in range(3)])
+    H = _heckbert(_check_quad("quad", quad))
+    return jnp.stack([entry for row in H for entry in row]).reshape(3, 3)
 
 
 def invert_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
@@ -118,10 +169,8 @@ def invert_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
     H = jnp.asarray(H)
     check_shape("H", H, (3, 3))
     float_dtype(H)
-    cof = _cofactors(H)
-    det = jnp.sum(H[0] * cof[0])
     # Only the sign of det survives the positive normalization.
-    return normalize_homography(jnp.sign(det) * cof.T)
+    return _normalized(_oriented_adjugate(_rows(H)))
 
 
 def quad_to_square(quad: Float[ArrayLike, "4 2"]) -> Float[Array, "3 3"]:
@@ -133,7 +182,7 @@ def quad_to_square(quad: Float[ArrayLike, "4 2"]) -> Float[Array, "3 3"]:
     plane lies beyond the horizon (e.g. a trapezoid whose sides meet between
     the origin and the quad).
     """
-    return invert_homography(square_to_quad(quad))
+    return _normalized(_oriented_adjugate(_heckbert(_check_quad("quad", quad))))
 
 
 def quad_to_quad(
@@ -146,7 +195,13 @@ def quad_to_quad(
     `cv2.getPerspectiveTransform(src, dst)` and kornia's
     `get_perspective_transform` compute.
     """
-    return normalize_homography(square_to_quad(dst_quad) @ quad_to_square(src_quad))
+    src_quad = _check_quad("src_quad", src_quad)
+    dst_quad = _check_quad("dst_quad", dst_quad)
+    dtype = jnp.result_type(src_quad, dst_quad)
+    src_quad, dst_quad = src_quad.astype(dtype), dst_quad.astype(dtype)
+    # square_from_src is needed only up to a positive factor: the final
+    # normalization fixes the scale.
+    return _normalized(_matmul(_heckbert(dst_quad), _oriented_adjugate(_heckbert(src_quad))))
 
 
 def apply_homography(

@@ -722,8 +722,10 @@ def test_bad_input_is_refused_with_a_clear_message(wrap):
         wrap(jaxtex.square_to_quad)(quad[:3])
     with pytest.raises(ValueError, match=r"`quad` must have shape \(4, 2\), got shape \(2, 4\)"):
         wrap(jaxtex.quad_to_square)(quad.T[:, :4])
-    with pytest.raises(ValueError, match=r"`quad` must have shape \(4, 2\), got shape \(4, 3\)"):
+    with pytest.raises(ValueError, match=r"`dst_quad` must have shape \(4, 2\), got shape \(4, 3\)"):
         wrap(jaxtex.quad_to_quad)(quad, jnp.zeros((4, 3)))
+    with pytest.raises(ValueError, match=r"`src_quad` must have shape \(4, 2\), got shape \(3, 2\)"):
+        wrap(jaxtex.quad_to_quad)(quad[:3], quad)
     with pytest.raises(ValueError, match=r"`quad` must have shape \(4, 2\), got shape \(1, 4, 2\)"):
         wrap(jaxtex.quad_is_valid)(quad[None])
     with pytest.raises(ValueError, match=r"needs N >= 4 correspondences, got N = 3"):
