@@ -61,6 +61,12 @@ from ._scene import (
     render_pixel as render_pixel,
 )
 from ._shading import bump_normal as bump_normal, height_gradient as height_gradient, phong as phong
+from ._surface_fit import (
+    PoseFit as PoseFit,
+    fit_camera_pose as fit_camera_pose,
+    fit_cylinder as fit_cylinder,
+    fit_sphere as fit_sphere,
+)
 from ._surfaces import (
     AbstractSurface as AbstractSurface,
     Cylinder as Cylinder,

@@ -1,0 +1,599 @@
+"""Fitting poses to image points: a camera to 3-D/2-D correspondences, a cylinder or sphere to uv/2-D ones.
+
+Three fits of the same shape: a known pinhole camera sees points whose
+positions on an object are known (world points for `fit_camera_pose`;
+texture coordinates uv on a surface for `fit_cylinder` and `fit_sphere`),
+and the unknown pose (and radius) minimizes the reprojection error in pixels,
+
+    min_θ Σᵢ wᵢ ρ(|π(Pᵢ(θ)) − xᵢ|²),    π = `camera.project`,
+
+Pᵢ = Xᵢ (camera pose θ) or `surface.point(uvᵢ)` (surface pose θ), with the
+machinery of `jaxtex.fit_homography`: `optimistix.least_squares`
+(Levenberg–Marquardt by default), the same robust losses, a truncated
+Gauss–Newton polish whose singular values tell an undetermined fit
+(`RESULTS.singular`), and a result of the same form (`PoseFit`: the fitted
+value, RMS error in pixels, steps, result code).
+
+**The chart.** Each fit works in a chart centred on its start, so that the
+parameters δ are O(1) and zero at the start:
+
+- rotations R(ω) = R₀ exp([ω]×), ω ∈ ℝ³ an increment on SO(3) (Rodrigues'
+  formula, `_rotation_exp`);
+- positions c(t) = c₀ + s t, s a length of the problem (the surface's size,
+  the camera's distance to the points), so that a unit of t moves the image
+  about as much as a unit of ω;
+- a radius r(ρ) = r₀ exp(ρ): positive whatever the step;
+
+and the residuals are divided by the focal length (normalized image
+coordinates), so every Jacobian column is of the same order whatever the
+pixel scale, and Levenberg–Marquardt's isotropic damping treats them alike.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+from jaxtyping import Array, ArrayLike, Float, Int
+
+from ._camera import PinholeCamera
+from ._checks import check_option, check_shape, float_dtype
+from ._fit import ROBUST_LOSSES, _polish, _rcond, _report, _solver
+from ._numerics import safe_divide, safe_sqrt
+from ._surfaces import Cylinder, Sphere
+
+RESULTS = optx.RESULTS
+
+
+# ------------------------------------------------------------------ rotations
+
+
+def _hat(w):
+    """The cross-product matrix [w]×, [w]× v = w × v."""
+    zero = jnp.zeros_like(w[0])
+    return jnp.stack(
+        [jnp.stack([zero, -w[2], w[1]]), jnp.stack([w[2], zero, -w[0]]), jnp.stack([-w[1], w[0], zero])]
+    )
+
+
+def _rotation_exp(omega: Float[Array, "3"]) -> Float[Array, "3 3"]:
+    """The rotation exp([ω]×) by an angle θ = |ω| about ω/|ω|, by Rodrigues' formula.
+
+        exp([ω]×) = I + A [ω]× + B [ω]×²,   A = sin θ / θ,   B = (1 − cos θ)/θ² = ½ (sin(θ/2) / (θ/2))²
+
+    (Murray, Li & Sastry, *A Mathematical Introduction to Robotic
+    Manipulation*, 1994, eq. 2.14). B in its half-angle form has no
+    cancellation at small θ; below θ² = 10⁻⁴ both are their Taylor series
+    A = 1 − θ²/6 + θ⁴/120, B = ½ − θ²/24 + θ⁴/720 (truncation error < 10⁻¹⁵),
+    selected by a double `where` so that the value and the derivative at
+    ω = 0 (the start of every fit) are exact and finite.
+    """
+    theta2 = omega @ omega
+    small = theta2 < 1e-4
+    theta = jnp.sqrt(jnp.where(small, 1.0, theta2))
+    a = jnp.where(small, 1 - theta2 / 6 + theta2 * theta2 / 120, jnp.sin(theta) / theta)
+    half = jnp.sin(theta / 2) / (theta / 2)
+    b = jnp.where(small, 0.5 - theta2 / 24 + theta2 * theta2 / 720, 0.5 * half * half)
+    K = _hat(omega)
+    return jnp.eye(3, dtype=omega.dtype) + a * K + b * (K @ K)
+
+
+# ------------------------------------------------------------------ the result
+
+
+class PoseFit(eqx.Module):
+    """The result of `jaxtex.fit_camera_pose`, `jaxtex.fit_cylinder` and `jaxtex.fit_sphere`.
+
+    **Attributes:**
+    - `value`: the fitted object — a `PinholeCamera` (the given intrinsics,
+      the fitted `world_from_camera`), a `Cylinder` or a `Sphere`. Where the
+      data determine no fit (`result` is `singular` or `nonfinite_input`)
+      its fitted fields are zeros (a pose that maps nothing), never a
+      plausible-looking pose.
+    - `rms_error`: weighted RMS reprojection error in pixels,
+      √(Σ wᵢ |π(Pᵢ) − xᵢ|² / Σ wᵢ) over all points (outliers included, no
+      robust ρ); `inf` for non-finite input or zero total weight.
+    - `num_steps`: solver steps taken.
+    - `result`: an `optimistix.RESULTS` item; `RESULTS.successful` when the fit
+      converged to a well-determined pose.
+    """
+
+    value: PinholeCamera | Cylinder | Sphere
+    rms_error: Float[Array, ""]
+    num_steps: Int[Array, ""]
+    result: optx.RESULTS
+
+
+# ------------------------------------------------------------- the shared fit
+
+
+def _check_options(robust, max_steps):
+    check_option("robust", robust, tuple(ROBUST_LOSSES))
+    if not (isinstance(max_steps, int) and max_steps >= 1):
+        raise ValueError(f"`max_steps` must be a positive int, got {max_steps!r}.")
+
+
+def _check_points(name, points, pixels, weights, *, dim, minimum, why):
+    """Shapes (trace time) and the per-point finiteness mask; returns arrays (not yet cast)."""
+    points, pixels = jnp.asarray(points), jnp.asarray(pixels)
+    check_shape(name, points, (None, dim))
+    n = points.shape[0]
+    check_shape("pixels", pixels, (n, 2))
+    if n < minimum:
+        raise ValueError(f"`{name}` must have at least {minimum} points ({why}), got {n}.")
+    if weights is not None:
+        weights = jnp.asarray(weights)
+        check_shape("weights", weights, (n,))
+    return points, pixels, weights
+
+
+def _finite(tree) -> Array:
+    """Whether every entry of every leaf is finite (True for no leaves)."""
+    ok = jnp.array(True)
+    for x in jax.tree_util.tree_leaves(tree):
+        ok = ok & jnp.all(jnp.isfinite(x))
+    return ok
+
+
+def _zero_nonfinite(tree):
+    return jax.tree_util.tree_map(lambda x: jnp.where(jnp.isfinite(x), x, 0.0), tree)
+
+
+def _prepare(points, pixels, weights, camera, init, dtype, fn):
+    """Cast to `dtype`; mask non-finite points (zeroed, weight 0); the global finiteness flag."""
+    points, pixels = points.astype(dtype), pixels.astype(dtype)
+    n = points.shape[0]
+    weights = jnp.ones((n,), dtype) if weights is None else weights.astype(dtype)
+    weights = eqx.error_if(weights, jnp.any(weights < 0), f"`{fn}(..., weights=...)` must be non-negative.")
+    camera = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), camera)
+    init = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), init)
+    point_ok = jnp.all(jnp.isfinite(points), axis=1) & jnp.all(jnp.isfinite(pixels), axis=1)
+    point_ok = point_ok & jnp.isfinite(weights)
+    finite = jnp.all(point_ok) & _finite(camera) & _finite(init)
+    # Non-finite input: run on a harmless problem (everything finite, all
+    # weights zero, so the residuals vanish and the solver stops at once) and
+    # report it; nothing downstream sees NaN.
+    points = jnp.where(point_ok[:, None], points, 0.0)
+    pixels = jnp.where(point_ok[:, None], pixels, 0.0)
+    weights = jnp.where(point_ok & finite, weights, 0.0)
+    return points, pixels, weights, _zero_nonfinite(camera), _zero_nonfinite(init), finite
+
+
+def _project(camera: PinholeCamera, points):
+    """Pixels of `(n, 3)` world points; a point behind the camera lands on the principal point (finite)."""
+    pixels, _ = jax.vmap(camera.project)(points)
+    return pixels
+
+
+def _solve(
+    model_pixels, num_params, pixels, weights, focal, *, robust, scale, solver, max_steps, rcond, dtype
+):
+    """Least squares in δ of the residuals (model_pixels(δ) − pixels)/f: (δ, rms px, solution, degenerate)."""
+    f = jax.lax.stop_gradient(safe_sqrt(jnp.abs(focal[0] * focal[1])))
+    f = jnp.where(f > 0, f, 1.0)
+    c2 = (jnp.asarray(scale, dtype) / f) ** 2
+    factor = ROBUST_LOSSES[robust]
+    root_w = safe_sqrt(weights)[:, None]
+
+    def residuals(delta, args):
+        r = (model_pixels(delta) - pixels) / f
+        if factor is not None:
+            r = r * factor(jnp.sum(r * r, axis=1), c2)[:, None]
+        return (root_w * r).reshape(-1)
+
+    delta0 = jnp.zeros((num_params,), dtype)
+    solution = optx.least_squares(residuals, _solver(solver, dtype), delta0, max_steps=max_steps, throw=False)
+    rcond = _rcond(dtype) if rcond is None else rcond
+    delta, degenerate = _polish(residuals, solution.value, rcond)
+
+    e2 = jnp.sum((model_pixels(delta) - pixels) ** 2, axis=1)
+    rms = safe_sqrt(safe_divide(jnp.sum(weights * e2), jnp.sum(weights)))
+    return delta, rms, solution, degenerate
+
+
+def _finish(
+    fn, value, fitted, rebuild, rms, solution, degenerate, finite, weights, *, throw, max_steps, undetermined
+):
+    """Result code, zeros where undetermined, `throw`; the `PoseFit`."""
+    has_weight = jnp.sum(weights) > 0
+    rms = jnp.where(finite & has_weight, rms, jnp.inf)
+    result = RESULTS.where(_finite(fitted), solution.result, RESULTS.nonfinite)
+    result = RESULTS.where(degenerate, RESULTS.singular, result)
+    result = RESULTS.where(finite, result, RESULTS.nonfinite_input)
+    fitted = _report(
+        fitted,
+        result,
+        finite,
+        degenerate,
+        throw=throw,
+        nonfinite=f"`{fn}(...)` got non-finite (NaN or inf) input.",
+        undetermined=f"`{fn}(...)`: {undetermined}",
+        not_converged=f"`{fn}(..., max_steps={max_steps})` did not converge; increase `max_steps`.",
+        failed=f"`{fn}(...)`: the solver failed.",
+    )
+    return PoseFit(rebuild(value, fitted), rms, solution.stats["num_steps"], result)
+
+
+_OPTIONS_DOC = """- `weights`: `(N,)` non-negative weights (0 drops a point); default all 1.
+    - `robust`: `None`, `"huber"` or `"cauchy"` (ρ as in `jaxtex.fit_homography`).
+    - `scale`: the robust loss's scale c, in pixels (about twice the inlier noise).
+    - `solver`: any optimistix least-squares solver (or minimiser); default
+      `optx.LevenbergMarquardt(rtol=√ε, atol=√ε)` of the dtype.
+    - `max_steps`: solver step limit.
+    - `rcond`: the degeneracy threshold on σ_min/σ_max of the Jacobian (default √ε).
+    - `throw`: raise (via `eqx.error_if`, under jit too) instead of returning a failure code."""
+
+_OUTCOMES_DOC = """| case                                   | `result`                      | fitted fields |
+    | -------------------------------------- | ----------------------------- | ------------- |
+    | converged, well determined             | `successful`                  | the fit       |
+    | not converged in `max_steps`           | `nonlinear_max_steps_reached` | last step     |
+    | NaN/inf in any input                   | `nonfinite_input`             | zeros         |
+    | undetermined (above), no total weight  | `singular`                    | zeros         |
+
+    "Undetermined" is measured on the fit itself: the Jacobian of the
+    residuals in the chart at the solution has σ_min ≤ `rcond`·σ_max.
+    Points behind the camera (Z ≤ 0) are projected onto the principal point
+    (finite values, zero gradient), so they never give NaN; a start with
+    the points behind the camera is a bad start, not an error. Gradients
+    of the fitted value with respect to the points, pixels, weights and
+    camera come from optimistix's implicit adjoint at the solution (the
+    start is held constant)."""
+
+
+def _document(fn):
+    """Fill the shared parts (outcomes table, options) into a fit's docstring."""
+    fn.__doc__ = fn.__doc__.replace("{outcomes}", _OUTCOMES_DOC).replace("{options}", _OPTIONS_DOC)
+    return fn
+
+
+# ---------------------------------------------------------------- camera pose
+
+
+def _pose_from_dlt(points, normalized, weights):
+    """A closed-form start: the calibrated DLT of [R | t] from ≥ 6 non-coplanar points, projected onto SO(3).
+
+    With image points in normalized coordinates x̂ = K⁻¹ x, each
+    correspondence gives two linear equations in the 12 entries of the 3×4
+    P = [R | t] ~ camera_from_world (Hartley & Zisserman, *Multiple View
+    Geometry*, 2nd ed., §7.1, eq. 7.2, on Hartley-normalized world points,
+    §7.1 "Data normalization"): x̂ (p₃·X) − p₁·X = 0, ŷ (p₃·X) − p₂·X = 0.
+    P is the singular vector of least singular value, up to scale and sign:
+    the sign puts the (weighted) points in front, the scale is the mean
+    singular value of its left 3×3 block M, and R is the rotation nearest
+    to M, U diag(1, 1, det UVᵀ) Vᵀ from M's SVD (the orthogonal Procrustes
+    solution; H&Z §A4.3 for the nearest orthogonal matrix).
+    """
+    dtype = points.dtype
+    total = jnp.sum(weights)
+    mean = safe_divide(weights @ points, total)
+    d = points - mean[None]
+    spread = safe_sqrt(safe_divide(weights @ jnp.sum(d * d, axis=1), total))
+    s = safe_divide(jnp.sqrt(3.0).astype(dtype), spread, fallback=1.0)
+    Y = jnp.concatenate([s * d, jnp.ones((points.shape[0], 1), dtype)], axis=1)  # (n, 4)
+    zero = jnp.zeros_like(Y)
+    x, y = normalized[:, :1], normalized[:, 1:]
+    rows = jnp.concatenate(
+        [
+            jnp.concatenate([Y, zero, -x * Y], axis=1),
+            jnp.concatenate([zero, Y, -y * Y], axis=1),
+        ],
+        axis=0,
+    )
+    root_w = safe_sqrt(jnp.concatenate([weights, weights]))[:, None]
+    _, _, Vt = jnp.linalg.svd(root_w * rows, full_matrices=False)
+    P_normalized = Vt[-1].reshape(3, 4)
+    # Back to world coordinates: Y = T X, T = [[s I, −s mean], [0, 1]].
+    T = jnp.concatenate(
+        [
+            jnp.concatenate([s * jnp.eye(3, dtype=dtype), -s * mean[:, None]], axis=1),
+            jnp.eye(4, dtype=dtype)[3:],
+        ]
+    )
+    P = P_normalized @ T
+    depth = P[2, :3] @ points.T + P[2, 3]
+    P = jnp.where(jnp.sum(weights * jnp.sign(depth)) < 0, -P, P)
+    U, S, Wt = jnp.linalg.svd(P[:, :3])
+    sign = jnp.sign(jnp.linalg.det(U @ Wt))
+    sign = jnp.where(sign == 0, 1.0, sign)
+    camera_from_world = U @ jnp.diag(jnp.stack([jnp.ones_like(sign), jnp.ones_like(sign), sign])) @ Wt
+    t = safe_divide(P[:, 3], jnp.mean(S), fallback=0.0)
+    R = camera_from_world.T
+    return jnp.concatenate([R, -(R @ t)[:, None]], axis=1)
+
+
+@_document
+def fit_camera_pose(
+    points: Float[ArrayLike, "n 3"],
+    pixels: Float[ArrayLike, "n 2"],
+    camera: PinholeCamera,
+    *,
+    weights: Float[ArrayLike, " n"] | None = None,
+    init: Float[ArrayLike, "3 4"] | None = None,
+    robust: str | None = None,
+    scale: float | Float[ArrayLike, ""] = 1.0,
+    solver: optx.AbstractLeastSquaresSolver | optx.AbstractMinimiser | None = None,
+    max_steps: int = 64,
+    rcond: float | None = None,
+    throw: bool = False,
+) -> PoseFit:
+    """Fit a camera's pose to 3-D/2-D correspondences (resection with known intrinsics).
+
+    Minimizes the reprojection error over the pose `world_from_camera = [R | c]`
+    (Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., §7.2, the
+    "gold standard" geometric error; OpenCV's `solvePnP` refines with the
+    same Levenberg–Marquardt):
+
+        min_{R, c} Σᵢ wᵢ ρ(|π(Rᵀ(Xᵢ − c)) − xᵢ|²),   π(X, Y, Z) = (f_x X/Z + c_x, f_y Y/Z + c_y),
+
+    with the focal lengths and principal point of `camera` (its pose is
+    ignored). Parametrized as R = R₀ exp([ω]×), c = c₀ + D t around the
+    start (D the RMS distance of the points from c₀), 6 parameters; see the
+    module docstring.
+
+    Start: `init` if given; else the calibrated DLT (`_pose_from_dlt`: linear
+    in [R | t] on normalized image coordinates, then the nearest rotation),
+    which needs N ≥ 6 points **not all on one plane** — for a planar target
+    (a chessboard) pass `init`. The 6 degrees of freedom are determined by
+    ≥ 3 non-collinear points (up to the finitely many P3P solutions: the fit
+    is local, so the start decides which one is found); collinear or
+    repeated points are `singular`.
+
+    Outcomes (`result`, all under jit and vmap):
+
+    {outcomes}
+
+    **Arguments:**
+    - `points`: `(N, 3)` world points, N ≥ 3 (N ≥ 6 without `init`; trace-time checks).
+    - `pixels`: `(N, 2)` their observed pixels `(x, y)`.
+    - `camera`: a `jaxtex.PinholeCamera` giving the intrinsics.
+    - `init`: `(3, 4)` starting `world_from_camera` `[R | c]`, R a rotation.
+    {options}
+
+    **Returns:** a `jaxtex.PoseFit` whose `value` is `camera` with the fitted
+    `world_from_camera`.
+    """
+    fn = "fit_camera_pose"
+    _check_options(robust, max_steps)
+    minimum, why = (3, "a pose has 6 degrees of freedom") if init is not None else (
+        6,
+        "the closed-form start is a DLT; pass `init` for fewer",
+    )
+    points, pixels, weights = _check_points(
+        "points", points, pixels, weights, dim=3, minimum=minimum, why=why
+    )
+    if not isinstance(camera, PinholeCamera):
+        raise TypeError(f"`camera` must be a jaxtex.PinholeCamera, got {type(camera).__name__}.")
+    arrays = [points, pixels, camera.focal, camera.principal]
+    arrays += [a for a in (weights, init) if a is not None]
+    dtype = float_dtype(*arrays)
+    intrinsics = (camera.focal, camera.principal)
+    if init is not None:
+        init = jnp.asarray(init)
+        check_shape("init", init, (3, 4))
+    points, pixels, weights, (focal, principal), init, finite = _prepare(
+        points, pixels, weights, intrinsics, init, dtype, fn
+    )
+
+    if init is None:
+        normalized = safe_divide(pixels - principal[None], focal[None])
+        init = _pose_from_dlt(points, normalized, weights)
+        finite_start = jnp.all(jnp.isfinite(init))
+        init = jnp.where(finite_start, init, jnp.eye(3, 4, dtype=dtype))
+    init = jax.lax.stop_gradient(init)
+    R0, c0 = init[:, :3], init[:, 3]
+    d2 = jnp.sum((points - c0[None]) ** 2, axis=1)
+    D = jax.lax.stop_gradient(safe_sqrt(safe_divide(weights @ d2, jnp.sum(weights))))
+    D = jnp.where(D > 0, D, 1.0)
+
+    def pose(delta):
+        R = R0 @ _rotation_exp(delta[:3])
+        return jnp.concatenate([R, (c0 + D * delta[3:])[:, None]], axis=1)
+
+    def model_pixels(delta):
+        return _project(PinholeCamera(focal, principal, pose(delta)), points)
+
+    delta, rms, solution, degenerate = _solve(
+        model_pixels, 6, pixels, weights, focal,
+        robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
+    )  # fmt: skip
+    value = PinholeCamera(focal, principal, pose(delta))
+    return _finish(
+        fn,
+        value,
+        value.world_from_camera,
+        lambda v, fitted: PinholeCamera(v.focal, v.principal, fitted),
+        rms,
+        solution,
+        degenerate,
+        finite,
+        weights,
+        throw=throw,
+        max_steps=max_steps,
+        undetermined="the correspondences do not determine a pose (fewer than three non-collinear points "
+        "with positive weight).",
+    )
+
+
+# ------------------------------------------------------------------- surfaces
+
+
+def _fit_surface(fn, uv, pixels, camera, init, weights, *, num_params, build, size, options, undetermined):
+    """The body of `fit_cylinder` and `fit_sphere`: the surface `build(init, δ, s)`, `point(uv)` projected."""
+    robust, scale, solver, max_steps, rcond, throw = options
+    if not isinstance(camera, PinholeCamera):
+        raise TypeError(f"`camera` must be a jaxtex.PinholeCamera, got {type(camera).__name__}.")
+    arrays = [uv, pixels, *jax.tree_util.tree_leaves(camera), *jax.tree_util.tree_leaves(init)]
+    dtype = float_dtype(*arrays, *([] if weights is None else [weights]))
+    uv, pixels, weights, camera, init, finite = _prepare(uv, pixels, weights, camera, init, dtype, fn)
+    init = eqx.error_if(
+        init,
+        finite & ~(init.radius > 0),
+        f"`{fn}(..., init={type(init).__name__}(radius=...))` must be positive.",
+    )
+    # The harmless problem of non-finite input needs a usable start too.
+    init = eqx.tree_at(lambda s: s.radius, init, jnp.where(init.radius > 0, init.radius, 1.0))
+    init = jax.lax.stop_gradient(init)
+    s = jax.lax.stop_gradient(size(init))
+
+    def model_pixels(delta):
+        surface = build(init, delta, s)
+        return _project(camera, jax.vmap(surface.point)(uv))
+
+    delta, rms, solution, degenerate = _solve(
+        model_pixels, num_params, pixels, weights, camera.focal,
+        robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
+    )  # fmt: skip
+    value = build(init, delta, s)
+    fitted = (value.center, value.radius, value.world_from_local)
+
+    def rebuild(v, fitted):
+        center, radius, frame = fitted
+        return eqx.tree_at(lambda t: (t.center, t.radius, t.world_from_local), v, (center, radius, frame))
+
+    return _finish(
+        fn, value, fitted, rebuild, rms, solution, degenerate, finite, weights,
+        throw=throw, max_steps=max_steps, undetermined=undetermined,
+    )  # fmt: skip
+
+
+def _build_cylinder(init, delta, s):
+    return Cylinder(
+        init.center + s * delta[3:6],
+        init.radius * jnp.exp(delta[6]),
+        init.height,
+        init.world_from_local @ _rotation_exp(delta[:3]),
+    )
+
+
+def _build_sphere(init, delta, s):
+    return Sphere(init.center + s * delta[3:6], init.radius, init.world_from_local @ _rotation_exp(delta[:3]))
+
+
+@_document
+def fit_cylinder(
+    uv: Float[ArrayLike, "n 2"],
+    pixels: Float[ArrayLike, "n 2"],
+    camera: PinholeCamera,
+    *,
+    init: Cylinder,
+    weights: Float[ArrayLike, " n"] | None = None,
+    robust: str | None = None,
+    scale: float | Float[ArrayLike, ""] = 1.0,
+    solver: optx.AbstractLeastSquaresSolver | optx.AbstractMinimiser | None = None,
+    max_steps: int = 64,
+    rcond: float | None = None,
+    throw: bool = False,
+) -> PoseFit:
+    """Fit a cylinder's pose and radius to image points of known uv (a label on a can).
+
+    Minimizes the reprojection error of the cylinder's S-map
+    P(u, v) = c + R (r cos 2πu, r sin 2πu, h (½ − v)) (`jaxtex.Cylinder`)
+    seen by the known `camera`:
+
+        min_{R, c, r} Σᵢ wᵢ ρ(|π(P(uvᵢ)) − xᵢ|²),
+
+    π = `camera.project`. 7 parameters: R = R₀ exp([ω]×) (the axis and the
+    turn about it: u is known, so the seam's azimuth is fitted too), the
+    centre c = c₀ + s t (s the start's half-diagonal √(r₀² + (h/2)²)), and
+    r = r₀ exp(ρ) > 0. The height h is **kept** from `init`: it is the
+    label's known length along the axis, and it fixes the scale — one
+    camera sees a cylinder scaled by k about its centre of projection
+    exactly like the original, so without a known length radius and
+    distance could not both be found.
+
+    Undetermined (`singular`): points all at one v (a ring: the scale
+    returns), all at one u (a line on the surface), repeated points, fewer
+    than 4 points with positive weight. The fit is local: `init` must be
+    near enough for the points to be on the visible side of the start.
+
+    Outcomes (`result`, all under jit and vmap):
+
+    {outcomes}
+
+    **Arguments:**
+    - `uv`: `(N, 2)` texture coordinates of the points on the cylinder, N ≥ 4 (trace-time check).
+    - `pixels`: `(N, 2)` their observed pixels `(x, y)`.
+    - `camera`: the `jaxtex.PinholeCamera` that sees them (intrinsics and pose known).
+    - `init`: the starting `jaxtex.Cylinder` (radius > 0, else `eqx.error_if`); its height is kept.
+    {options}
+
+    **Returns:** a `jaxtex.PoseFit` whose `value` is the fitted `Cylinder`.
+    """
+    fn = "fit_cylinder"
+    _check_options(robust, max_steps)
+    uv, pixels, weights = _check_points("uv", uv, pixels, weights, dim=2, minimum=4, why="7 parameters")
+    if not isinstance(init, Cylinder):
+        raise TypeError(f"`init` must be a jaxtex.Cylinder, got {type(init).__name__}.")
+    return _fit_surface(
+        fn, uv, pixels, camera, init, weights,
+        num_params=7,
+        build=_build_cylinder,
+        size=lambda c: safe_sqrt(c.radius**2 + (c.height / 2) ** 2),
+        options=(robust, scale, solver, max_steps, rcond, throw),
+        undetermined="the points do not determine the cylinder (all at one u or one v, repeated, "
+        "or fewer than four with positive weight).",
+    )  # fmt: skip
+
+
+@_document
+def fit_sphere(
+    uv: Float[ArrayLike, "n 2"],
+    pixels: Float[ArrayLike, "n 2"],
+    camera: PinholeCamera,
+    *,
+    init: Sphere,
+    weights: Float[ArrayLike, " n"] | None = None,
+    robust: str | None = None,
+    scale: float | Float[ArrayLike, ""] = 1.0,
+    solver: optx.AbstractLeastSquaresSolver | optx.AbstractMinimiser | None = None,
+    max_steps: int = 64,
+    rcond: float | None = None,
+    throw: bool = False,
+) -> PoseFit:
+    """Fit a sphere's centre and orientation to image points of known uv (a globe, a ball).
+
+    Minimizes the reprojection error of the sphere's S-map
+    P(u, v) = c + r R (sin πv cos 2πu, sin πv sin 2πu, cos πv) (`jaxtex.Sphere`)
+    seen by the known `camera`:
+
+        min_{R, c} Σᵢ wᵢ ρ(|π(P(uvᵢ)) − xᵢ|²),
+
+    π = `camera.project`. 6 parameters: R = R₀ exp([ω]×) and c = c₀ + r t.
+    The orientation is fitted because known uv tie the points to the
+    sphere's own frame (a wrong R₀ would bias the centre). The radius is
+    **kept** from `init`: one camera sees a sphere of radius k·r at
+    distance k·d exactly like the original, for every k (every point scales
+    about the centre of projection), so the image determines only r/d; a
+    ball of known size then has a determined centre. (For the apparent
+    size alone, fix any radius and read the direction and r/d of the
+    result.)
+
+    Undetermined (`singular`): all points at one uv, or fewer than 3
+    distinct ones with positive weight.
+
+    Outcomes (`result`, all under jit and vmap):
+
+    {outcomes}
+
+    **Arguments:**
+    - `uv`: `(N, 2)` texture coordinates of the points on the sphere, N ≥ 3 (trace-time check).
+    - `pixels`: `(N, 2)` their observed pixels `(x, y)`.
+    - `camera`: the `jaxtex.PinholeCamera` that sees them (intrinsics and pose known).
+    - `init`: the starting `jaxtex.Sphere` (radius > 0, else `eqx.error_if`); its radius is kept.
+    {options}
+
+    **Returns:** a `jaxtex.PoseFit` whose `value` is the fitted `Sphere`.
+    """
+    fn = "fit_sphere"
+    _check_options(robust, max_steps)
+    uv, pixels, weights = _check_points("uv", uv, pixels, weights, dim=2, minimum=3, why="6 parameters")
+    if not isinstance(init, Sphere):
+        raise TypeError(f"`init` must be a jaxtex.Sphere, got {type(init).__name__}.")
+    return _fit_surface(
+        fn, uv, pixels, camera, init, weights,
+        num_params=6,
+        build=_build_sphere,
+        size=lambda s: s.radius,
+        options=(robust, scale, solver, max_steps, rcond, throw),
+        undetermined="the points do not determine the sphere's pose (fewer than three distinct points "
+        "with positive weight).",
+    )  # fmt: skip
