@@ -39,6 +39,7 @@ from ._camera import PinholeCamera
 from ._checks import check_option, check_shape, float_dtype
 from ._fit import ROBUST_LOSSES, _polish, _rcond, _report, _solver
 from ._numerics import safe_divide, safe_sqrt
+from ._projective import homography_from_points
 from ._surfaces import Cylinder, Sphere
 
 RESULTS = optx.RESULTS
@@ -87,8 +88,9 @@ class PoseFit(eqx.Module):
     - `value`: the fitted object — a `PinholeCamera` (the given intrinsics,
       the fitted `world_from_camera`), a `Cylinder` or a `Sphere`. Where the
       data determine no fit (`result` is `singular` or `nonfinite_input`)
-      its fitted fields are zeros (a pose that maps nothing), never a
-      plausible-looking pose.
+      its pose and radius (`world_from_camera`; `center`, `radius`,
+      `world_from_local`) are zeros — a pose that maps nothing, never a
+      plausible-looking one.
     - `rms_error`: weighted RMS reprojection error in pixels,
       √(Σ wᵢ |π(Pᵢ) − xᵢ|² / Σ wᵢ) over all points (outliers included, no
       robust ρ); `inf` for non-finite input or zero total weight.
@@ -291,14 +293,69 @@ def _pose_from_dlt(points, normalized, weights):
     P = P_normalized @ T
     depth = P[2, :3] @ points.T + P[2, 3]
     P = jnp.where(jnp.sum(weights * jnp.sign(depth)) < 0, -P, P)
-    U, S, Wt = jnp.linalg.svd(P[:, :3])
-    sign = jnp.sign(jnp.linalg.det(U @ Wt))
-    sign = jnp.where(sign == 0, 1.0, sign)
-    camera_from_world = U @ jnp.diag(jnp.stack([jnp.ones_like(sign), jnp.ones_like(sign), sign])) @ Wt
-    t = safe_divide(P[:, 3], jnp.mean(S), fallback=0.0)
+    camera_from_world = _nearest_rotation(P[:, :3])
+    t = safe_divide(P[:, 3], jnp.mean(jnp.linalg.svd(P[:, :3], compute_uv=False)), fallback=0.0)
     R = camera_from_world.T
     return jnp.concatenate([R, -(R @ t)[:, None]], axis=1)
 
+
+
+def _nearest_rotation(M):
+    """The rotation nearest to M in the Frobenius norm: U diag(1, 1, det UVᵀ) Vᵀ from M = U S Vᵀ."""
+    U, _, Vt = jnp.linalg.svd(M)
+    sign = jnp.sign(jnp.linalg.det(U @ Vt))
+    sign = jnp.where(sign == 0, 1.0, sign)
+    return U @ jnp.diag(jnp.stack([jnp.ones_like(sign), jnp.ones_like(sign), sign])) @ Vt
+
+
+def _pose_from_plane(points, normalized, weights):
+    """A closed-form start for points on (or near) one plane: the homography from the plane, decomposed.
+
+    The plane is the points' least-squares plane (centroid m and the right
+    singular vectors e₁, e₂, n of the centred points); in its coordinates
+    q = (e₁·(X − m), e₂·(X − m)) the normalized image points satisfy
+    x̂ ~ [r₁ r₂ t] (q, 1) for the camera_from_plane pose [r₁ r₂ r₃ | t], so
+    the homography H = `homography_from_points(q, x̂)` (oriented: the points
+    in front) gives r₁, r₂, t = the columns of H over λ = (|h₁| + |h₂|)/2,
+    r₃ = r₁ × r₂, made a rotation (Zhang, "A flexible new technique for
+    camera calibration", PAMI 2000, §3.1; the nearest rotation as in
+    `_pose_from_dlt`).
+    """
+    total = jnp.sum(weights)
+    mean = safe_divide(weights @ points, total)
+    d = points - mean[None]
+    _, _, E = jnp.linalg.svd(safe_sqrt(weights)[:, None] * d, full_matrices=False)
+    E = E.at[2].multiply(jnp.where(jnp.linalg.det(E) < 0, -1.0, 1.0))  # e₁, e₂, n right-handed
+    H = homography_from_points(d @ E[:2].T, normalized, weights=weights)
+    lam = (safe_sqrt(jnp.sum(H[:, 0] ** 2)) + safe_sqrt(jnp.sum(H[:, 1] ** 2))) / 2
+    r1, r2 = safe_divide(H[:, 0], lam), safe_divide(H[:, 1], lam)
+    camera_from_plane = _nearest_rotation(jnp.stack([r1, r2, jnp.cross(r1, r2)], axis=1))
+    camera_from_world = camera_from_plane @ E
+    t = safe_divide(H[:, 2], lam) - camera_from_world @ mean
+    R = camera_from_world.T
+    return jnp.concatenate([R, -(R @ t)[:, None]], axis=1)
+
+
+def _closed_form_pose(points, normalized, weights):
+    """The better start of `_pose_from_dlt` (general points) and `_pose_from_plane` (a planar target).
+
+    Each is scored MSAC-style (Torr & Zisserman 2000) by Σ wᵢ min(eᵢ², 1),
+    eᵢ the reprojection error in normalized image coordinates, a point
+    behind counting 1 (a whole field of view): on a plane the DLT is
+    undetermined and scores badly, off a plane the plane's start does.
+    """
+
+    def score(pose):
+        R, c = pose[:, :3], pose[:, 3]
+        p = (points - c[None]) @ R  # camera coordinates Rᵀ(X − c), per row
+        front = p[:, 2] > 0
+        e2 = jnp.sum((safe_divide(p[:, :2], p[:, 2:], where=front[:, None]) - normalized) ** 2, axis=1)
+        e2 = jnp.where(front & jnp.isfinite(e2), jnp.minimum(e2, 1.0), 1.0)
+        return jnp.where(jnp.all(jnp.isfinite(pose)), jnp.sum(weights * e2), jnp.inf)
+
+    general = _pose_from_dlt(points, normalized, weights)
+    planar = _pose_from_plane(points, normalized, weights)
+    return jnp.where(score(planar) < score(general), planar, general)
 
 @_document
 def fit_camera_pose(
@@ -329,13 +386,15 @@ def fit_camera_pose(
     start (D the RMS distance of the points from c₀), 6 parameters; see the
     module docstring.
 
-    Start: `init` if given; else the calibrated DLT (`_pose_from_dlt`: linear
-    in [R | t] on normalized image coordinates, then the nearest rotation),
-    which needs N ≥ 6 points **not all on one plane** — for a planar target
-    (a chessboard) pass `init`. The 6 degrees of freedom are determined by
-    ≥ 3 non-collinear points (up to the finitely many P3P solutions: the fit
-    is local, so the start decides which one is found); collinear or
-    repeated points are `singular`.
+    Start: `init` if given; else a closed form from N ≥ 6 points, the better
+    (by reprojection error) of the calibrated DLT (`_pose_from_dlt`: linear
+    in [R | t] on normalized image coordinates, then the nearest rotation;
+    for points in general position) and the decomposed homography of the
+    points' plane (`_pose_from_plane`, Zhang 2000; for a planar target such
+    as a chessboard). The 6 degrees of freedom are determined by ≥ 3
+    non-collinear points (up to the finitely many P3P solutions: the fit is
+    local, so the start decides which one is found); collinear or repeated
+    points are `singular`.
 
     Outcomes (`result`, all under jit and vmap):
 
@@ -375,7 +434,7 @@ def fit_camera_pose(
 
     if init is None:
         normalized = safe_divide(pixels - principal[None], focal[None])
-        init = _pose_from_dlt(points, normalized, weights)
+        init = _closed_form_pose(points, normalized, weights)
         finite_start = jnp.all(jnp.isfinite(init))
         init = jnp.where(finite_start, init, jnp.eye(3, 4, dtype=dtype))
     init = jax.lax.stop_gradient(init)

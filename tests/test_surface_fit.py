@@ -25,7 +25,7 @@ from helpers import (
 )
 
 import jaxtex
-from jaxtex._surface_fit import _pose_from_dlt, _rotation_exp
+from jaxtex._surface_fit import _closed_form_pose, _rotation_exp
 
 RESULTS = optx.RESULTS
 N = 24
@@ -251,10 +251,13 @@ def perturbed_pose(seed=0):
 
 
 def test_camera_pose_is_recovered_from_the_closed_form_start_and_from_init():
-    points, pixels = cloud(3)
+    points, _ = cloud(3)
+    planar = points.copy()
+    planar[:, 2] = -0.2 * points[:, 0] + 0.4 * points[:, 1]
     lens = camera(pose=np.eye(3, 4))  # its pose is ignored
-    for init in (None, perturbed_pose(4)):
-        result = fit_cam(points, pixels, init=init, lens=lens)
+    for X, init in [(points, None), (planar, None), (points, perturbed_pose(4))]:
+        pixels = project(X)[0]
+        result = fit_cam(X, pixels, init=init, lens=lens)
         assert result.result == RESULTS.successful
         np.testing.assert_allclose(result.value.world_from_camera, POSE, atol=1e-9)
         np.testing.assert_array_equal(result.value.focal, lens.focal)
@@ -315,7 +318,7 @@ def test_vmap_over_problems_matches_a_loop():
     assert bool(jnp.all(batched.result == RESULTS.successful))
 
 
-_dlt = jax.jit(_pose_from_dlt)
+_closed_form = jax.jit(_closed_form_pose)
 
 
 def test_closed_form_start_and_eager_matches_jit():
@@ -323,14 +326,18 @@ def test_closed_form_start_and_eager_matches_jit():
     # and the closed-form start. (The whole fits are not run op by op:
     # optimistix's loop then costs ~20 s of per-op compilation; cf. test_fit.py.)
     assert_eager_matches_jit(_exp, jnp.array([0.3, -0.2, 0.1]), rtol=1e-14, atol=1e-15)
-    points, pixels = cloud(11)
-    normalized = (pixels - PRINCIPAL) / FOCAL
-    # Exact data: the exact pose.
-    np.testing.assert_allclose(_dlt(points, normalized, np.ones(N)), POSE, atol=1e-12)
-    noisy = normalized + np.random.default_rng(12).normal(0, 1e-3, normalized.shape)
-    start = np.asarray(_dlt(points, noisy, np.ones(N)))
-    np.testing.assert_allclose(start[:, :3] @ start[:, :3].T, np.eye(3), atol=1e-12)  # a rotation
-    assert np.linalg.det(start[:, :3]) > 0 and np.abs(start - POSE).max() < 0.05
+    rng = np.random.default_rng(12)
+    points, _ = cloud(11)
+    planar = points.copy()
+    planar[:, 2] = 0.3 * points[:, 0] - 0.2 * points[:, 1] + 0.1  # a tilted chessboard, say
+    for name, X in {"general": points, "planar": planar}.items():
+        normalized = (project(X)[0] - PRINCIPAL) / FOCAL
+        # Exact data: the exact pose, from the DLT or from the plane's homography.
+        np.testing.assert_allclose(_closed_form(X, normalized, np.ones(N)), POSE, atol=1e-12, err_msg=name)
+        noisy = normalized + rng.normal(0, 1e-3, normalized.shape)
+        start = np.asarray(_closed_form(X, noisy, np.ones(N)))
+        np.testing.assert_allclose(start[:, :3] @ start[:, :3].T, np.eye(3), atol=1e-12)  # a rotation
+        assert np.linalg.det(start[:, :3]) > 0 and np.abs(start - POSE).max() < 0.05, name
 
 
 _radius_grad = jax.jit(jax.grad(lambda pixels, uv, init: fit_cyl(uv, pixels, init).value.radius))
