@@ -256,7 +256,7 @@ AWAY_FROM_POLES = np.stack([RNG.uniform(0, 1, N), RNG.uniform(0.15, 0.85, N)], a
 def test_bump_normal_is_the_exact_normal_of_a_displaced_plane():
     """On a plane (N̂ constant) Blinn's normal is exact for any bump height, not only small ones."""
     bumped, displaced = BUMP_AND_DISPLACED(PLANE, 0.4, AWAY_FROM_POLES)
-    assert np.max(angle(np.asarray(bumped), np.asarray(PLANE.normal(None)))) > 0.3, (
+    assert np.max(angle(np.asarray(bumped), np.asarray(PLANE.normal(jnp.zeros(2))))) > 0.3, (
         "the bumps must tilt the normal"
     )
     np.testing.assert_allclose(bumped, displaced, atol=1e-13)

@@ -793,3 +793,22 @@ def test_wrong_shapes_raise_naming_expected_and_actual(make, name, expected, act
         make()
     message = str(info.value)
     assert name in message and f"shape {expected}" in message and f"got shape {actual}" in message, message
+
+
+@pytest.mark.parametrize("kind", SURFACES)
+def test_method_arguments_of_the_wrong_shape_are_refused_at_trace_time(kind):
+    surface = SURFACES[kind]
+    uv, point = np.zeros(3), np.zeros(2)  # each the other's shape
+    calls = {
+        "uv": [surface.point, surface.normal, surface.tangents],
+        "point": [surface.uv, surface.height_above],
+    }
+    for name, methods in calls.items():
+        expected = "2" if name == "uv" else "3"
+        for method in methods:
+            with pytest.raises(ValueError, match=rf"`{name}` must have shape \({expected},\)"):
+                jax.jit(lambda x, method=method: method(x))(uv if name == "uv" else point)
+    with pytest.raises(ValueError, match=r"`origin` must have shape \(3,\)"):
+        surface.intersect(np.zeros(2), np.ones(3))
+    with pytest.raises(ValueError, match=r"`direction` must have shape \(3,\)"):
+        surface.intersect(np.zeros(3), np.ones((1, 3)))
