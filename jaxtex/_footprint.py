@@ -76,13 +76,17 @@ def singular_values(J: Float[Array, "*batch 2 2"]) -> tuple[Float[Array, "*batch
     return q + r, jnp.abs(q - r)
 
 
-def _column_norms(J):
-    return safe_sqrt(jnp.sum(J[..., :, 0] ** 2, axis=-1)), safe_sqrt(jnp.sum(J[..., :, 1] ** 2, axis=-1))
+def column_norms(J):
+    """‖J e_x‖, ‖J e_y‖: the lengths of the footprint's two columns."""
+    # Written out, not `jnp.sum(..., axis=-1)`: XLA's CPU backend runs a
+    # reduction over a size-2 axis as a separate kernel, which cost more than
+    # the rest of the level selection of a whole warp.
+    return safe_sqrt(J[..., 0, 0] ** 2 + J[..., 1, 0] ** 2), safe_sqrt(J[..., 0, 1] ** 2 + J[..., 1, 1] ** 2)
 
 
 def _rho_gl(J):
     # OpenGL 4.6 §8.14.1, eq. 8.7: ρ = max of the two column norms.
-    a, b = _column_norms(J)
+    a, b = column_norms(J)
     return jnp.maximum(a, b)
 
 
@@ -93,7 +97,8 @@ def _rho_singular(J):
 
 def _rho_pbrt(J):
     # pbrt-v4 MIPMap::Filter (trilinear): width = 2 · max |J_ij|.
-    return 2 * jnp.max(jnp.abs(J), axis=(-2, -1))
+    a = jnp.abs(J)
+    return 2 * jnp.maximum(jnp.maximum(a[..., 0, 0], a[..., 0, 1]), jnp.maximum(a[..., 1, 0], a[..., 1, 1]))
 
 
 # measure name → footprint size ρ in texels of level 0
@@ -101,10 +106,17 @@ MEASURES: dict[str, Callable] = {"gl": _rho_gl, "singular": _rho_singular, "pbrt
 
 
 def log2_clamped(rho, lod_bias, num_levels):
-    """λ = log2 ρ + bias, clamped to [0, num_levels − 1]; 0 (and zero gradient) at ρ = 0."""
-    positive = rho > 0
-    lam = jnp.where(positive, jnp.log2(jnp.where(positive, rho, 1)) + lod_bias, 0)
-    return jnp.clip(lam, 0, num_levels - 1)
+    """λ = log2 ρ + bias, clamped to [0, num_levels − 1]; 0 (and zero gradient) at ρ = 0.
+
+    ρ ≤ 0 (or NaN) is taken as the smallest normal float, whose log2 (−126 in
+    float32, −1022 in float64) the clamp takes to 0 for any smaller bias.
+    """
+    # Not `where(ρ > 0, log2 ρ + bias, 0)`: with the select after the log,
+    # XLA's CPU backend fused the select's condition — and the whole
+    # footprint computation behind it — into every texel gather of a
+    # trilinear lookup, which made a trilinear warp ~3× slower.
+    tiny = jnp.finfo(jnp.result_type(rho)).tiny
+    return jnp.clip(jnp.log2(jnp.where(rho > 0, rho, tiny)) + lod_bias, 0, num_levels - 1)
 
 
 def mip_level(

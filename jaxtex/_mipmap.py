@@ -35,7 +35,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import check_option, check_shape, float_dtype
-from ._footprint import MEASURES, log2_clamped, num_levels_for, singular_values, texel_jacobian
+from ._footprint import MEASURES, column_norms, log2_clamped, num_levels_for, singular_values, texel_jacobian
 from ._numerics import safe_divide, safe_sqrt
 from ._sampling import FILTERS, WRAPS, _reduce, check_image, interpolate
 
@@ -113,16 +113,19 @@ def _halve(x: Array, axis: int) -> Array:
     n = x.shape[axis]
     if n == 1:
         return x
-    x = jnp.moveaxis(x, axis, 0)
     if n % 2 == 0:
-        # The 2-tap box: a reshape-mean, which XLA fuses into one pass.
-        out = x.reshape((n // 2, 2) + x.shape[1:]).mean(axis=1)
-    else:
-        index, weight = _area_weights(n)
-        out = sum(
-            jnp.asarray(weight[:, t], x.dtype).reshape((-1,) + (1,) * (x.ndim - 1)) * x[index[:, t]]
-            for t in range(index.shape[1])
-        )
+        # The 2-tap box as the mean of two strided slices, which XLA fuses
+        # with the other axis's into one pass (a reshape-mean along axis 1
+        # ran as a separate, slower reduction).
+        even = jax.lax.slice_in_dim(x, 0, n, 2, axis)
+        odd = jax.lax.slice_in_dim(x, 1, n, 2, axis)
+        return (even + odd) / 2
+    x = jnp.moveaxis(x, axis, 0)
+    index, weight = _area_weights(n)
+    out = sum(
+        jnp.asarray(weight[:, t], x.dtype).reshape((-1,) + (1,) * (x.ndim - 1)) * x[index[:, t]]
+        for t in range(index.shape[1])
+    )
     return jnp.moveaxis(out, 0, axis)
 
 
@@ -217,8 +220,7 @@ def _major_axis(J, axes):
     if axes == "columns":
         # EXT_texture_filter_anisotropic: P_x, P_y are the column norms, the
         # major axis the longer column. Not rotation invariant.
-        px = safe_sqrt(J[..., 0, 0] ** 2 + J[..., 1, 0] ** 2)
-        py = safe_sqrt(J[..., 0, 1] ** 2 + J[..., 1, 1] ** 2)
+        px, py = column_norms(J)
         major = jnp.where((px >= py)[..., None], J[..., :, 0], J[..., :, 1])
         return jnp.maximum(px, py), jnp.minimum(px, py), major
     # The footprint ellipse's true axes: σ₁ ≥ σ₂, the major axis along the
@@ -398,8 +400,7 @@ def _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy):
     """EWA on two levels, blended (pbrt-v4 MIPMap::Filter with FilterFunction::EWA)."""
     height, width = mipmap.shapes[0]
     d0, d1 = J_uv[..., :, 0], J_uv[..., :, 1]
-    len0 = safe_sqrt(J[..., 0, 0] ** 2 + J[..., 1, 0] ** 2)
-    len1 = safe_sqrt(J[..., 0, 1] ** 2 + J[..., 1, 1] ** 2)
+    len0, len1 = column_norms(J)
     swap = (len0 < len1)[..., None]
     major, minor = jnp.where(swap, d1, d0), jnp.where(swap, d0, d1)
     major_len, minor_len = jnp.maximum(len0, len1), jnp.minimum(len0, len1)

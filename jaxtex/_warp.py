@@ -15,8 +15,8 @@ from jaxtyping import Array, ArrayLike, Float
 from ._checks import check_option, check_shape, float_dtype
 from ._numerics import safe_divide
 from ._coords import pixel_to_uv
-from ._mipmap import MipMap, build_mipmap, check_mip_options, sample_mipmap
-from ._projective import apply_homography, homography_jacobian, invert_homography
+from ._mipmap import MipMap, build_mipmap, check_mip_options, filtered_lookup
+from ._projective import invert_homography
 from ._sampling import FILTERS, border_vector, check_image, remap_with_coverage
 
 
@@ -34,17 +34,38 @@ def _check_out_shape(out_shape) -> tuple[int, int]:
     return shape  # type: ignore[return-value]
 
 
-def _projective_grid(H, shape):
-    """Homogeneous images `H · (x, y, 1)` of every pixel of a `(height, width)` grid.
+def _projective_grid(H, xs, ys):
+    """Homogeneous images `H · (x, y, 1)` of the grid of points `(xs[j], ys[i])`, each `(len(ys), len(xs))`.
 
     Computed as sums of a per-row and a per-column term, not as a 3×3 product
     per pixel: XLA fuses the broadcast sums into one loop.
     """
-    height, width = shape
-    dtype = H.dtype
-    xs = jnp.arange(width, dtype=dtype)[None, :]
-    ys = jnp.arange(height, dtype=dtype)[:, None]
+    xs, ys = xs[None, :], ys[:, None]
     return [H[k, 0] * xs + (H[k, 1] * ys + H[k, 2]) for k in range(3)]
+
+
+def _grid_axes(shape, dtype):
+    """Pixel-centre coordinates `(xs, ys)` of a `(height, width)` grid."""
+    height, width = shape
+    return jnp.arange(width, dtype=dtype), jnp.arange(height, dtype=dtype)
+
+
+def _preimages(src_from_dst, xs, ys):
+    """Source points `(..., 2)` of the grid `(xs, ys)` under `src_from_dst`, their validity, and W.
+
+    Valid: in front (W > 0) with finite X, Y; invalid points are at 0. (A
+    finite X/W can still overflow to ±inf: `interpolate` treats that as
+    invalid too.)
+    """
+    X, Y, W = _projective_grid(src_from_dst, xs, ys)
+    valid = (W > 0) & jnp.isfinite(X) & jnp.isfinite(Y)
+    return jnp.stack([safe_divide(X, W, where=valid), safe_divide(Y, W, where=valid)], axis=-1), valid, W
+
+
+def _block_rows(height: int, width: int, block_size: int) -> tuple[int, int]:
+    """(blocks, rows per block) splitting `height` rows into about `block_size`-pixel blocks."""
+    blocks = max(1, min(height, -(-height * width // block_size)))
+    return blocks, -(-height // blocks)
 
 
 def warp_backward(
@@ -94,9 +115,11 @@ def warp_backward(
       pixels already include the border colour and would bias a fit.
     - `supersample`, `max_anisotropy`, `lod_bias`, `measure`, `axes`, `mipmap`:
       anti-aliasing options, as in `jaxtex.sample_mipmap`.
-    - `block_size`: pixels processed at a time on the filtered/supersampled
-      path (`jax.lax.map`), which bounds peak memory to a few times the
-      output's.
+    - `block_size`: output pixels processed at a time on the
+      filtered/supersampled path: blocks of whole rows, each one vectorized
+      pass over all its pixels' samples, run one after another
+      (`jax.lax.map`), which bounds peak memory to a few times the output's;
+      sub-samples are one pass each, accumulated.
 
     **Returns:** the warped `(height, width, C)` image, and the mask if asked.
     """
@@ -112,9 +135,7 @@ def warp_backward(
     src_from_dst = invert_homography(H)
     if filter in FILTERS and supersample == 1:
         # The plain path: one fused pass over the output.
-        X, Y, W = _projective_grid(src_from_dst, out_shape)
-        valid = (W > 0) & jnp.isfinite(X) & jnp.isfinite(Y)
-        source_xy = jnp.stack([safe_divide(X, W, where=valid), safe_divide(Y, W, where=valid)], axis=-1)
+        source_xy, valid, _ = _preimages(src_from_dst, *_grid_axes(out_shape, dtype))
         value, coverage = remap_with_coverage(image, source_xy, valid, filter=filter, wrap=wrap, border=border)
         return (value, coverage) if return_mask else value
 
@@ -125,45 +146,74 @@ def warp_backward(
     border_c = border_vector(border, channels, dtype)
     n = supersample
     offsets = (jnp.arange(n, dtype=dtype) + 0.5) / n - 0.5
-    sub = jnp.stack(jnp.meshgrid(offsets, offsets, indexing="xy"), axis=-1).reshape(-1, 2)
     inv_size = jnp.array([[1 / src_shape[1]], [1 / src_shape[0]]], dtype)
-
-    def pixel(p):
-        def one(delta):
-            q, valid = apply_homography(src_from_dst, p + delta, return_valid=True)
-            valid = valid & jnp.all(jnp.isfinite(q))
-            bilinear, coverage = remap_with_coverage(image, q, valid, filter="bilinear", wrap=wrap, border=border_c)
-            if filter == "bilinear":
-                return bilinear, coverage  # the mask's own lookup is the value: not a second one
-            if filter in FILTERS:
-                value, _ = remap_with_coverage(image, q, valid, filter=filter, wrap=wrap, border=border_c)
-                return value, coverage
-            # Footprint of one sub-sample: the pixel's Jacobian over n.
-            J = homography_jacobian(src_from_dst, p + delta) * inv_size / n
-            uv = pixel_to_uv(jnp.where(valid, q, 0), src_shape)
-            value = sample_mipmap(
-                mipmap,
-                uv,
-                jnp.where(valid, J, 0),
-                filter=filter,
-                max_anisotropy=max_anisotropy,
-                lod_bias=lod_bias,
-                measure=measure,
-                axes=axes,
-                wrap=wrap,
-                border=border_c,
-            )
-            return jnp.where(valid, value, border_c), coverage
-
-        values, coverages = jax.vmap(one)(sub)
-        return jnp.mean(values, axis=0), jnp.mean(coverages)
-
     height, width = out_shape
-    ys, xs = jnp.meshgrid(jnp.arange(height, dtype=dtype), jnp.arange(width, dtype=dtype), indexing="ij")
-    pixels = jnp.stack([xs, ys], axis=-1).reshape(-1, 2)
-    value, coverage = jax.lax.map(pixel, pixels, batch_size=min(block_size, pixels.shape[0]))
-    value = value.reshape(height, width, channels)
-    coverage = coverage.reshape(height, width)
+    blocks, rows = _block_rows(height, width, block_size)
+    xs, _ = _grid_axes(out_shape, dtype)
+
+    def samples(ys, dx, dy):
+        """Value and coverage of one sub-sample (offset dx, dy) of each pixel of the grid (xs, ys)."""
+        q, valid, W = _preimages(src_from_dst, xs + dx, ys + dy)
+        # Coverage: the level-0 bilinear taps' weight inside the source. For
+        # another filter only its weights are used, so under jit the bilinear
+        # value's gathers are dead code; without `return_mask`, all of it is.
+        bilinear, coverage = remap_with_coverage(image, q, valid, filter="bilinear", wrap=wrap, border=border_c)
+        if filter == "bilinear":
+            return bilinear, coverage  # the mask's own lookup is the value: not a second one
+        if not return_mask:
+            coverage = jnp.zeros((), dtype)  # not carried through the sub-sample loop
+        if filter in FILTERS:
+            return remap_with_coverage(image, q, valid, filter=filter, wrap=wrap, border=border_c)[0], coverage
+        # Points at infinity (X/W overflowed) are invalid, as in `interpolate`.
+        valid = valid & jnp.isfinite(q[..., 0]) & jnp.isfinite(q[..., 1])
+        q = jnp.where(valid[..., None], q, 0)
+        # Footprint of one sub-sample: the exact Jacobian of H⁻¹ at it,
+        # J_ij = (S_ij − q_i S_2j) / W (`homography_jacobian`), over n.
+        lead = (1,) * (q.ndim - 1)
+        J = safe_divide(
+            src_from_dst[:2, :2].reshape(lead + (2, 2)) - q[..., :, None] * src_from_dst[2, :2].reshape(lead + (1, 2)),
+            W[..., None, None],
+            where=valid[..., None, None],
+        )
+        value = filtered_lookup(
+            mipmap,
+            pixel_to_uv(q, src_shape),
+            J * inv_size.reshape(lead + (2, 1)) / n,
+            filter=filter,
+            max_anisotropy=max_anisotropy,
+            lod_bias=lod_bias,
+            measure=measure,
+            axes=axes,
+            wrap=wrap,
+            border=border_c,
+        )
+        return jnp.where(valid[..., None], value, border_c), coverage
+
+    def block(first_row):
+        """Value and coverage of rows first_row … first_row + rows − 1: one vectorized pass per sub-sample."""
+        ys = first_row.astype(dtype) + jnp.arange(rows, dtype=dtype)
+        if n == 1:
+            return samples(ys, 0, 0)
+
+        # Sub-samples one after another, accumulated: reducing an array of
+        # all of them per pixel (a mean over interleaved axes) ran several
+        # times slower on XLA's CPU backend, and held n² times the memory.
+        def add(k, total):
+            value, coverage = samples(ys, offsets[k % n], offsets[k // n])
+            return total[0] + value, total[1] + coverage
+
+        zero = jax.tree_util.tree_map(jnp.zeros_like, jax.eval_shape(samples, ys, 0.0, 0.0))
+        value, coverage = jax.lax.fori_loop(0, n * n, add, zero)
+        return value / (n * n), coverage / (n * n)
+
+    if blocks == 1:
+        value, coverage = block(jnp.zeros((), jnp.int32))
+    else:
+        # Rows past the output in the last block are computed and dropped.
+        value, coverage = jax.lax.map(block, jnp.arange(blocks, dtype=jnp.int32) * rows)
+        value = value.reshape(blocks * rows, width, channels)[:height]
+        if return_mask:
+            coverage = coverage.reshape(blocks * rows, width)[:height]
     return (value, coverage) if return_mask else value
 
 
@@ -202,7 +252,7 @@ def warp_forward(
     image, H = image.astype(dtype), H.astype(dtype)
     out_h, out_w = out_shape
     channels = image.shape[2]
-    X, Y, W = _projective_grid(H, image.shape[:2])
+    X, Y, W = _projective_grid(H, *_grid_axes(image.shape[:2], dtype))
     valid = (W > 0) & jnp.isfinite(X) & jnp.isfinite(Y)
     # Clip far targets (the clip keeps the int conversion in range; they are
     # dropped as off-output below either way).

@@ -1,0 +1,81 @@
+"""Cost of the anti-aliasing filters against bilinear, on the pixels of `accuracy.py`'s scenes, in one process.
+
+    .venv/bin/python benchmarks/aa_cost.py [--repeats 7] [--only trilinear,...]
+
+A short companion to `accuracy.py` (which also computes references and
+errors, and takes minutes): the issue-3 cost targets only. Each row is one
+`jax.jit`-compiled `warp_backward` of the whole scene (float32, pyramid built
+inside the call), compiled once, then timed in interleaved rounds of k
+back-to-back calls (k = ⌈20 ms / one call⌉); the table gives the median CPU
+time (process user + system) and wall time per call over the rounds, and their
+ratio to bilinear's in the same run.
+"""
+
+import argparse
+import math
+import os
+import statistics
+import time
+
+import jax
+import jax.numpy as jnp
+
+import jaxtex
+from accuracy import INNER_S, scenes  # benchmarks/ is on sys.path when this runs as a script
+from conftest import cpu_model
+
+ROWS = [
+    ("bilinear", {"filter": "bilinear"}),
+    ("nearest_mipmap", {"filter": "nearest_mipmap"}),
+    ("trilinear", {"filter": "trilinear"}),
+    ("anisotropic ×8", {"filter": "anisotropic", "max_anisotropy": 8}),
+    ("anisotropic ×8, singular axes", {"filter": "anisotropic", "max_anisotropy": 8, "axes": "singular"}),
+    ("ewa ×8", {"filter": "ewa", "max_anisotropy": 8}),
+    ("bilinear ss 2×2", {"filter": "bilinear", "supersample": 2}),
+    ("trilinear ss 2×2", {"filter": "trilinear", "supersample": 2}),
+]
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--only", default="", help="comma-separated labels to time (bilinear always)")
+    args = parser.parse_args()
+    rows = [r for r in ROWS if not args.only or r[0] == "bilinear" or r[0] in args.only.split(",")]
+    print(f"{cpu_model()}, {os.cpu_count()} cores, jax {jax.__version__}; load at start "
+          + ", ".join(f"{x:.1f}" for x in os.getloadavg()), flush=True)
+    for scene in scenes():
+        texture = jnp.asarray(scene["texture"], jnp.float32)
+        H = jnp.asarray(scene["H"], jnp.float32)
+        fns = {}
+        for label, options in rows:
+            fn = jax.jit(lambda t, h, o=options: jaxtex.warp_backward(t, h, scene["out_shape"], wrap=scene["wrap"], **o))
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(texture, H))
+            compile_s = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn(texture, H))
+            fns[label] = (fn, max(1, math.ceil(INNER_S / (time.perf_counter() - t0))), compile_s)
+        cpu = {label: [] for label in fns}
+        wall = {label: [] for label in fns}
+        for _ in range(args.repeats):
+            for label, (fn, k, _) in fns.items():
+                t0, c0 = time.perf_counter(), time.process_time()
+                for _ in range(k):
+                    jax.block_until_ready(fn(texture, H))
+                wall[label].append((time.perf_counter() - t0) / k)
+                cpu[label].append((time.process_time() - c0) / k)
+        c_bil = statistics.median(cpu["bilinear"])
+        w_bil = statistics.median(wall["bilinear"])
+        print(f"\n{scene['title']} ({scene['out_shape'][0]}×{scene['out_shape'][1]})")
+        print("| filter | CPU ms / call | × bilinear, CPU | wall ms / call | × bilinear, wall | compile s |")
+        print("| --- | ---: | ---: | ---: | ---: | ---: |")
+        for label, (_, _, compile_s) in fns.items():
+            c, w = statistics.median(cpu[label]), statistics.median(wall[label])
+            print(f"| {label} | {c * 1e3:.2f} | {c / c_bil:.2f} | {w * 1e3:.2f} | {w / w_bil:.2f} | {compile_s:.1f} |",
+                  flush=True)
+    print("\nload at end " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
+
+
+if __name__ == "__main__":
+    main()
