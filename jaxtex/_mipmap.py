@@ -189,8 +189,8 @@ def _bilinear_at(mipmap, level, uv, wrap, border):
 
 
 # The lookups below are written for arrays of any leading shape (uv `(..., 2)`,
-# J `(..., 2, 2)`, per-point levels `(...)`), so that one implementation serves
-# `sample_mipmap` and the whole-block passes of `warp_backward`.
+# J `(..., 2, 2)`, per-point levels `(...)`): `sample_mipmap` calls them on
+# all its points at once, and `warp_backward` on whole blocks of pixels.
 
 
 def _trilinear_levels(mipmap, lam):
@@ -435,26 +435,6 @@ def _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy):
     return bilinear + blend[..., None] * (ewa - bilinear)
 
 
-def filtered_lookup(mipmap, uv, J_uv, *, filter, max_anisotropy, lod_bias, measure, axes, wrap, border):
-    """`sample_mipmap`'s lookup on arrays of any leading shape, options checked and dtypes agreed.
-
-    `uv (..., 2)`, `J_uv (..., 2, 2)`, `border (C,)`; all of one float dtype.
-    The one implementation behind `sample_mipmap` and `warp_backward`'s
-    filtered blocks.
-    """
-    J = texel_jacobian(J_uv, mipmap.shapes[0])
-    if filter in FILTERS:
-        return _Level(mipmap, jnp.zeros((), jnp.int32)).lookup(uv, filter=filter, wrap=wrap, border=border)
-    if filter == "anisotropic":
-        return _anisotropic(mipmap, uv, J_uv, J, wrap, border, max_anisotropy, axes)
-    if filter == "ewa":
-        return _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy)
-    lam = log2_clamped(MEASURES[measure](J), lod_bias, mipmap.num_levels)
-    if filter == "nearest_mipmap":
-        return _bilinear_at(mipmap, jnp.round(lam).astype(jnp.int32), uv, wrap, border)
-    return _trilinear(mipmap, lam, uv, wrap, border)
-
-
 def check_mip_options(filter, wrap, measure, axes, max_anisotropy):
     check_option("filter", filter, MIP_FILTERS)
     check_option("wrap", wrap, WRAPS)
@@ -514,17 +494,18 @@ def sample_mipmap(
     mipmap = jax.tree_util.tree_map(lambda b: b.astype(dtype), mipmap)
     lod_bias = jnp.asarray(lod_bias, dtype)
 
-    value = filtered_lookup(
-        mipmap,
-        uv.astype(dtype),
-        jacobian.astype(dtype),
-        filter=filter,
-        max_anisotropy=max_anisotropy,
-        lod_bias=lod_bias,
-        measure=measure,
-        axes=axes,
-        wrap=wrap,
-        border=border,
-    )
-    return value.reshape(uv.shape[:-1] + (mipmap.channels,))
+    # Written for arrays of any leading shape (no vmap of a per-point
+    # closure), so that `warp_backward` calls this on whole blocks of pixels.
+    uv, J_uv = uv.astype(dtype), jacobian.astype(dtype)
+    J = texel_jacobian(J_uv, mipmap.shapes[0])
+    if filter in FILTERS:
+        return _Level(mipmap, jnp.zeros((), jnp.int32)).lookup(uv, filter=filter, wrap=wrap, border=border)
+    if filter == "anisotropic":
+        return _anisotropic(mipmap, uv, J_uv, J, wrap, border, max_anisotropy, axes)
+    if filter == "ewa":
+        return _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy)
+    lam = log2_clamped(MEASURES[measure](J), lod_bias, mipmap.num_levels)
+    if filter == "nearest_mipmap":
+        return _bilinear_at(mipmap, jnp.round(lam).astype(jnp.int32), uv, wrap, border)
+    return _trilinear(mipmap, lam, uv, wrap, border)
 

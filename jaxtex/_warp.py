@@ -15,7 +15,7 @@ from jaxtyping import Array, ArrayLike, Float
 from ._checks import check_option, check_shape, float_dtype
 from ._numerics import safe_divide
 from ._coords import pixel_to_uv
-from ._mipmap import MipMap, build_mipmap, check_mip_options, filtered_lookup
+from ._mipmap import MipMap, build_mipmap, check_mip_options, sample_mipmap
 from ._projective import invert_homography
 from ._sampling import FILTERS, border_vector, check_image, remap_with_coverage
 
@@ -175,7 +175,7 @@ def warp_backward(
             W[..., None, None],
             where=valid[..., None, None],
         )
-        value = filtered_lookup(
+        value = sample_mipmap(
             mipmap,
             pixel_to_uv(q, src_shape),
             J * inv_size.reshape(lead + (2, 1)) / n,
