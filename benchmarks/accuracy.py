@@ -52,12 +52,11 @@ reconstruction of the level-0 texture over the pixel's preimage — the box
 filter over the pixel's unit square pulled back through H⁻¹ — computed as
 
     jaxtex.warp_backward(texture, H, out_shape, filter="bilinear",
-                         supersample=N, wrap="border", return_mask=True,
-                         block_size=2**21 // N**2)
+                         supersample=N, wrap="border", return_mask=True)
 
 inside `jax.enable_x64(True)` with texture and H in float64: the mean of
-N×N sub-samples at pixel offsets ((k + ½)/N − ½, k = 0..N−1), processed in
-blocks of 2²¹/N² pixels. N = 64 for the checkerboard, 32 for the
+N×N sub-samples at pixel offsets ((k + ½)/N − ½, k = 0..N−1), one pass
+over the output per sub-sample. N = 64 for the checkerboard, 32 for the
 astronaut (sub-sample spacing ≤ 1.4 texels where the footprint is
 largest). The reference is also computed at N/2; the RMSE between the two
 is reported as a bound on the reference's own error.
@@ -215,7 +214,6 @@ def reference(scene, n):
             supersample=n,
             wrap="border",
             return_mask=True,
-            block_size=max(1, 2**21 // (n * n)),
         )
         value, mask = jax.block_until_ready((value, mask))
         return np.asarray(value), np.asarray(mask)
@@ -317,7 +315,7 @@ def ratio_text(x):
 
 
 def taps(options):
-    """Texel reads per output pixel that the code evaluates (static; masked ones included)."""
+    """Texel reads per output pixel that the code evaluates at most (static bound; masked ones included)."""
     f = options["filter"]
     n = options.get("supersample", 1)
     a = options.get("max_anisotropy", 16)
@@ -405,8 +403,8 @@ def facts(rows, extra):
         r = by[f"ewa ×{a}"]
         out.append(
             f"- EWA, max_anisotropy {a}: static bound `ewa_tap_count({a})` = {jaxtex.ewa_tap_count(a)} "
-            "texel taps per lookup, all evaluated for every pixel whatever its footprint (+4: the bilinear "
-            f"it blends to under magnification); **{r['ratio_cpu']:.0f}× bilinear** in CPU time "
+            "texel taps per lookup at most (scan lines that no pixel of a block needs are skipped; +4: the "
+            f"bilinear it blends to under magnification); **{r['ratio_cpu']:.0f}× bilinear** in CPU time "
             f"({r['ratio']:.0f}× wall)."
         )
     lk = extra["lookups"]
@@ -435,7 +433,7 @@ def facts(rows, extra):
     )
     out.append(
         "- Bilinear is `warp_backward`'s fused single-pass path; every MIP filter and every supersampled "
-        "row runs its blocked per-pixel path (`jax.lax.map` over `vmap`ped pixels)."
+        "row runs in blocks of rows (`jax.lax.map`), each block one vectorized pass per sub-sample."
     )
     bad = [f"{r['label']} ({r['nonfinite']} values)" for r in rows if r["nonfinite"]]
     out.append(
@@ -666,7 +664,8 @@ def main():
             "larger singular value exceeds 1 texel per pixel. Times are per megapixel of the whole output. "
             '"`mipmap=` given": the pyramid is built once outside the timed call (lookup cost only); otherwise '
             "`warp_backward` builds it on every call, its default. Taps: texel reads per output pixel that the code "
-            "evaluates (static: masked anisotropic probes and EWA taps outside the ellipse included)."
+            "evaluates at most (static: masked anisotropic probes and EWA taps outside the ellipse included; "
+            "probes and EWA scan lines that no pixel of a block of rows needs are skipped at run time)."
         ),
         "",
     ]
