@@ -1,4 +1,4 @@
-"""Cost of the anti-aliasing filters against bilinear, on the pixels of `accuracy.py`'s scenes, in one process.
+"""Cost of the anti-aliasing filters against bilinear on the pixels of `accuracy.py`'s scenes, one process.
 
     .venv/bin/python benchmarks/aa_cost.py [--repeats 7] [--only trilinear,...]
 
@@ -12,6 +12,7 @@ ratio to bilinear's in the same run.
 """
 
 import argparse
+import functools
 import math
 import os
 import statistics
@@ -42,14 +43,15 @@ def main():
     parser.add_argument("--only", default="", help="comma-separated labels to time (bilinear always)")
     args = parser.parse_args()
     rows = [r for r in ROWS if not args.only or r[0] == "bilinear" or r[0] in args.only.split(",")]
-    print(f"{cpu_model()}, {os.cpu_count()} cores, jax {jax.__version__}; load at start "
-          + ", ".join(f"{x:.1f}" for x in os.getloadavg()), flush=True)
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    print(f"{cpu_model()}, {os.cpu_count()} cores, jax {jax.__version__}; load at start {load}", flush=True)
     for scene in scenes():
         texture = jnp.asarray(scene["texture"], jnp.float32)
         H = jnp.asarray(scene["H"], jnp.float32)
         fns = {}
         for label, options in rows:
-            fn = jax.jit(lambda t, h, o=options: jaxtex.warp_backward(t, h, scene["out_shape"], wrap=scene["wrap"], **o))
+            warp = functools.partial(jaxtex.warp_backward, out_shape=scene["out_shape"], wrap=scene["wrap"])
+            fn = jax.jit(functools.partial(warp, **options))
             t0 = time.perf_counter()
             jax.block_until_ready(fn(texture, H))
             compile_s = time.perf_counter() - t0
@@ -72,8 +74,9 @@ def main():
         print("| --- | ---: | ---: | ---: | ---: | ---: |")
         for label, (_, _, compile_s) in fns.items():
             c, w = statistics.median(cpu[label]), statistics.median(wall[label])
-            print(f"| {label} | {c * 1e3:.2f} | {c / c_bil:.2f} | {w * 1e3:.2f} | {w / w_bil:.2f} | {compile_s:.1f} |",
-                  flush=True)
+            cells = [f"{c * 1e3:.2f}", f"{c / c_bil:.2f}", f"{w * 1e3:.2f}", f"{w / w_bil:.2f}"]
+            cells.append(f"{compile_s:.1f}")
+            print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
     print("\nload at end " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
 
 

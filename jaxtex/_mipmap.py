@@ -372,14 +372,14 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
             p_mid = p0 - beta * dq / (2 * alpha)
             p = jnp.round(p_mid)[..., None] + chord
             dp = p - p0[..., None]
-            r2 = (alpha[..., None] * dp * dp + (beta * dq)[..., None] * dp + (gamma * dq * dq)[..., None]) / F[
-                ..., None
-            ]
+            form = alpha[..., None] * dp * dp + (beta * dq)[..., None] * dp + (gamma * dq * dq)[..., None]
+            r2 = form / F[..., None]
             w = jnp.where(r2 < 1, jnp.exp(-EWA_ALPHA * r2) - math.exp(-EWA_ALPHA), 0.0)
             s = jnp.where(by_rows_, p, q[..., None]).astype(jnp.int32)
             t = jnp.where(by_rows_, q[..., None], p).astype(jnp.int32)
             inside = (s >= 0) & (s < width_) & (t >= 0) & (t < height_)
-            texel = buffer.at[offset_ + fix(t, height_) * width_ + fix(s, width_)].get(mode="promise_in_bounds")
+            index = offset_ + fix(t, height_) * width_ + fix(s, width_)
+            texel = buffer.at[index].get(mode="promise_in_bounds")
             if wrap == "border":
                 texel = jnp.where(inside[..., None], texel, jnp.broadcast_to(border, texel.shape))
             return total + jnp.sum(w[..., None] * texel, axis=-2), weight_sum + jnp.sum(w, axis=-1)
@@ -410,7 +410,9 @@ def _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy):
     target = major_len / max_anisotropy
     grow = minor_len < target
     perpendicular = jnp.stack([-major[..., 1] * height / width, major[..., 0] * width / height], axis=-1)
-    perpendicular_len = safe_sqrt((perpendicular[..., 0] * width) ** 2 + (perpendicular[..., 1] * height) ** 2)
+    perpendicular_len = safe_sqrt(
+        (perpendicular[..., 0] * width) ** 2 + (perpendicular[..., 1] * height) ** 2
+    )
     unit = jnp.where(
         (minor_len > 0)[..., None],
         safe_divide(minor, minor_len[..., None]),

@@ -136,7 +136,9 @@ def warp_backward(
     if filter in FILTERS and supersample == 1:
         # The plain path: one fused pass over the output.
         source_xy, valid, _ = _preimages(src_from_dst, *_grid_axes(out_shape, dtype))
-        value, coverage = remap_with_coverage(image, source_xy, valid, filter=filter, wrap=wrap, border=border)
+        value, coverage = remap_with_coverage(
+            image, source_xy, valid, filter=filter, wrap=wrap, border=border
+        )
         return (value, coverage) if return_mask else value
 
     if filter not in FILTERS and mipmap is None:
@@ -157,21 +159,25 @@ def warp_backward(
         # Coverage: the level-0 bilinear taps' weight inside the source. For
         # another filter only its weights are used, so under jit the bilinear
         # value's gathers are dead code; without `return_mask`, all of it is.
-        bilinear, coverage = remap_with_coverage(image, q, valid, filter="bilinear", wrap=wrap, border=border_c)
+        bilinear, coverage = remap_with_coverage(
+            image, q, valid, filter="bilinear", wrap=wrap, border=border_c
+        )
         if filter == "bilinear":
             return bilinear, coverage  # the mask's own lookup is the value: not a second one
         if not return_mask:
             coverage = jnp.zeros((), dtype)  # not carried through the sub-sample loop
         if filter in FILTERS:
-            return remap_with_coverage(image, q, valid, filter=filter, wrap=wrap, border=border_c)[0], coverage
+            value, _ = remap_with_coverage(image, q, valid, filter=filter, wrap=wrap, border=border_c)
+            return value, coverage
         # Points at infinity (X/W overflowed) are invalid, as in `interpolate`.
         valid = valid & jnp.isfinite(q[..., 0]) & jnp.isfinite(q[..., 1])
         q = jnp.where(valid[..., None], q, 0)
         # Footprint of one sub-sample: the exact Jacobian of H⁻¹ at it,
         # J_ij = (S_ij − q_i S_2j) / W (`homography_jacobian`), over n.
         lead = (1,) * (q.ndim - 1)
+        A, h2 = src_from_dst[:2, :2].reshape(lead + (2, 2)), src_from_dst[2, :2].reshape(lead + (1, 2))
         J = safe_divide(
-            src_from_dst[:2, :2].reshape(lead + (2, 2)) - q[..., :, None] * src_from_dst[2, :2].reshape(lead + (1, 2)),
+            A - q[..., :, None] * h2,
             W[..., None, None],
             where=valid[..., None, None],
         )

@@ -886,7 +886,9 @@ def test_warp_supersample(filter):
     np.testing.assert_allclose(got, np.mean(level1, axis=0), rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("filter, supersample", [("anisotropic", 1), ("ewa", 1), ("trilinear", 2), ("bilinear", 2)])
+@pytest.mark.parametrize(
+    "filter, supersample", [("anisotropic", 1), ("ewa", 1), ("trilinear", 2), ("bilinear", 2)]
+)
 def test_warp_blocks_do_not_change_the_result(filter, supersample):
     # Blocks of whole rows (here 3 blocks of 3 rows for 9: none padded; and 4
     # blocks of 3 rows for 9 + 3 padded rows that are dropped), with and
