@@ -225,14 +225,25 @@ def _major_axis(J, axes):
         return jnp.maximum(px, py), jnp.minimum(px, py), major
     # The footprint ellipse's true axes: σ₁ ≥ σ₂, the major axis along the
     # left singular vector of σ₁, the eigenvector of J Jᵀ = [[a, b], [b, c]]
-    # at angle ½ atan2(2b, a − c).
+    # of its larger eigenvalue, by algebra rather than at the angle
+    # ½ atan2(2b, a − c) (arctan2, cos and sin cost more than the rest of the
+    # axis): with r = λ₁ − λ₂ = σ₁² − σ₂², the vector (a − c + r, 2b) for
+    # a ≥ c, else (2b, c − a + r) — each the better conditioned of the two
+    # forms of (λ₁ − c, b) ∝ (b, λ₁ − a) — signed so that it points where the
+    # angle form does (x ≥ 0).
     s1, s2 = singular_values(J)
     a = J[..., 0, 0] ** 2 + J[..., 0, 1] ** 2
     b = J[..., 0, 0] * J[..., 1, 0] + J[..., 0, 1] * J[..., 1, 1]
     c = J[..., 1, 0] ** 2 + J[..., 1, 1] ** 2
-    round_ = (b == 0) & (a == c)  # isotropic: any direction is the major axis
-    theta = 0.5 * jnp.arctan2(jnp.where(round_, 0.0, 2 * b), jnp.where(round_, 1.0, a - c))
-    return s1, s2, s1[..., None] * jnp.stack([jnp.cos(theta), jnp.sin(theta)], axis=-1)
+    r = (s1 - s2) * (s1 + s2)
+    wide = a >= c
+    sign = jnp.where(b < 0, -1.0, 1.0).astype(b.dtype)
+    x = jnp.where(wide, a - c + r, sign * 2 * b)
+    y = jnp.where(wide, 2 * b, sign * (c - a + r))
+    round_ = (x == 0) & (y == 0)  # isotropic: any direction is the major axis
+    n = safe_sqrt(x * x + y * y)
+    x, y = jnp.where(round_, 1.0, safe_divide(x, n)), jnp.where(round_, 0.0, safe_divide(y, n))
+    return s1, s2, s1[..., None] * jnp.stack([x, y], axis=-1)
 
 
 def _where_needed(needed, branch, zero):
