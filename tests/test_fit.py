@@ -190,6 +190,20 @@ def test_vmap_over_problems_matches_a_loop():
     assert bool(jnp.all(batched.result == RESULTS.successful))
 
 
+def test_a_whole_fit_eagerly_equals_the_jitted_one():
+    # One whole robust fit run op by op (optimistix's loop compiles each
+    # step's primitives separately: seconds, once) against the jitted program.
+    src, dst, _ = data(14, noise=0.5, outliers=6)
+    options = dict(robust="cauchy", scale=1.0)
+    eager = jaxtex.fit_homography(jnp.asarray(src), jnp.asarray(dst), weights=jnp.ones(N), **options)
+    jitted = fit(src, dst, **options)
+    assert eager.result == jitted.result == RESULTS.successful
+    # Rounding differs between the two programs: a stopping test may pass a step apart.
+    assert abs(int(eager.num_steps) - int(jitted.num_steps)) <= 2
+    np.testing.assert_allclose(np.asarray(eager.H), np.asarray(jitted.H), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(float(eager.rms_error), float(jitted.rms_error), rtol=1e-9)
+
+
 def test_gradient_with_respect_to_the_points_matches_finite_differences():
     # Through optimistix's implicit adjoint at the solution, in float64, with
     # respect to three of the destination points. The fit is converged to

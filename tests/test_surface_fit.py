@@ -323,8 +323,8 @@ _closed_form = jax.jit(_closed_form_pose)
 
 def test_closed_form_start_and_eager_matches_jit():
     # jaxtex's own pieces of the fits, eagerly and jitted: the rotation chart
-    # and the closed-form start. (The whole fits are not run op by op:
-    # optimistix's loop then costs ~20 s of per-op compilation; cf. test_fit.py.)
+    # and the closed-form start. (A whole fit op by op is
+    # `test_a_whole_fit_eagerly_equals_the_jitted_one`.)
     assert_eager_matches_jit(_exp, jnp.array([0.3, -0.2, 0.1]), rtol=1e-14, atol=1e-15)
     rng = np.random.default_rng(12)
     points, _ = cloud(11)
@@ -485,3 +485,21 @@ def test_public_api():
         doc = fn.__doc__
         assert "{outcomes}" not in doc and "{options}" not in doc  # the shared parts filled in
         assert "**Arguments:**" in doc and "`singular`" in doc
+
+
+def test_a_whole_fit_eagerly_equals_the_jitted_one():
+    # One whole cylinder fit run op by op (~8 s: optimistix's loop compiles
+    # each step's primitives separately) against the jitted program.
+    truth = cylinder()
+    uv = visible_uv(truth, 40)[:8]
+    pixels = observe(truth, uv, noise=0.3, seed=40)
+    init = perturbed_cylinder(41)
+    weights = np.ones(len(uv))
+    eager = jaxtex.fit_cylinder(jnp.asarray(uv), jnp.asarray(pixels), camera(), init=init, weights=jnp.asarray(weights))
+    jitted = fit_cyl(uv, pixels, init, weights)
+    assert eager.result == jitted.result == RESULTS.successful
+    # Rounding differs between the two programs: a stopping test may pass a step apart.
+    assert abs(int(eager.num_steps) - int(jitted.num_steps)) <= 2
+    for a, b in zip(jax.tree_util.tree_leaves(eager.value), jax.tree_util.tree_leaves(jitted.value)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-9, atol=1e-11)
+    np.testing.assert_allclose(float(eager.rms_error), float(jitted.rms_error), rtol=1e-9)
