@@ -17,4 +17,4 @@ def test_sharded_batches_match_one_device():
     done = subprocess.run([sys.executable, str(SCRIPT)], env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "all sharded checks passed" in done.stdout
-    assert done.stdout.count("ok ") >= 4
+    assert done.stdout.count("ok ") >= 7

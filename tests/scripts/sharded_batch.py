@@ -20,11 +20,11 @@ batch = NamedSharding(mesh, P("batch"))
 rng = np.random.default_rng(0)
 
 
-def check(name, fn, *args):
+def check(name, fn, *args, atol=1e-5):
     single = jax.jit(fn)(*args)
     sharded_args = [jax.device_put(a, batch) for a in args]
     sharded = jax.jit(fn)(*sharded_args)
-    np.testing.assert_allclose(np.asarray(sharded), np.asarray(single), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(sharded), np.asarray(single), rtol=1e-5, atol=atol)
     devices = len(sharded.sharding.device_set)
     assert devices == 4, f"{name}: result lives on {devices} device(s), not split over 4"
     assert not sharded.sharding.is_fully_replicated, f"{name}: result is replicated, not split"
@@ -44,4 +44,25 @@ check("warp_backward trilinear", jax.vmap(aa), images, Hs)
 src = jnp.asarray(rng.random((8, 12, 2)) * 30, jnp.float32)
 dst = jax.vmap(jaxtex.apply_homography)(Hs, src)
 check("homography_from_points", jax.vmap(jaxtex.homography_from_points), src, dst)
+noisy = dst + jnp.asarray(rng.normal(0, 0.05, dst.shape), jnp.float32)
+# An iterative float32 fit stops within its tolerance, not bit for bit where the
+# one-device program stops: compare what the fitted maps do, in pixels.
+fitted = jax.vmap(lambda s, d: jaxtex.apply_homography(jaxtex.fit_homography(s, d).H, s))
+check("fit_homography", fitted, src, noisy, atol=0.02)
+
+# Renders: a batch of scenes (one sphere centre each), and one scene's pixels split over the devices.
+camera = jaxtex.PinholeCamera.look_at([0.0, -4.0, 0.0], [0.0, 0.0, 0.0], (8, 10), fov_y=30.0)
+texture = jnp.asarray(rng.random((6, 8, 3)), jnp.float32)
+light = jaxtex.PointLight([3.0, -3.0, 4.0], [1.0, 1.0, 1.0])
+
+
+def scene(center):
+    sphere = jaxtex.SceneObject(jaxtex.Sphere(center, 1.0), jaxtex.Material(texture=texture))
+    return jaxtex.Scene(camera, (sphere,), (light,), ambient=0.1)
+
+
+centers = jnp.asarray(rng.normal(0, 0.2, (8, 3)), jnp.float32)
+check("render", jax.vmap(lambda c: jaxtex.render(scene(c), (8, 10))), centers)
+pixels = jnp.asarray(rng.uniform(0, 9, (16, 2)), jnp.float32)
+check("render_pixel", jax.vmap(lambda p: jaxtex.render_pixel(scene(jnp.zeros(3, jnp.float32)), p)), pixels)
 print("all sharded checks passed")
