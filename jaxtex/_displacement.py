@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
 
+from ._checks import check_shape
 from ._numerics import safe_divide, safe_normalize
 from ._surfaces import AbstractSurface
 
@@ -24,7 +25,11 @@ def displace(
     point: Float[ArrayLike, "3"], normal: Float[ArrayLike, "3"], height: Float[ArrayLike, ""]
 ) -> Float[Array, "3"]:
     """The displaced point P′ = P + B N̂ (Blinn's bump formula is the first-order normal of this surface)."""
-    return jnp.asarray(point) + height * safe_normalize(normal)
+    point, normal, height = jnp.asarray(point), jnp.asarray(normal), jnp.asarray(height)
+    check_shape("point", point, (3,))
+    check_shape("normal", normal, (3,))
+    check_shape("height", height, ())
+    return point + height * safe_normalize(normal)
 
 
 def displaced_point(surface: AbstractSurface, height: HeightFunction, uv: Float[ArrayLike, "2"]) -> Float[Array, "3"]:

@@ -51,6 +51,9 @@ def phong(
     - `light_intensity`: `(L, C)` intensity of each light.
     - `ambient`: I_a; `k_a`, `k_d`, `k_s`: reflectances (scalars or `(C,)`); `shininess`: n.
     """
+    normal, to_viewer = jnp.asarray(normal), jnp.asarray(to_viewer)
+    check_shape("normal", normal, (3,))
+    check_shape("to_viewer", to_viewer, (3,))
     to_lights = jnp.asarray(to_lights)
     light_intensity = jnp.asarray(light_intensity)
     check_shape("to_lights", to_lights, (None, 3))
@@ -120,8 +123,11 @@ def bump_normal(
     Where |N| = 0 (the sphere's poles, where P_u = 0) the perturbation has no
     first-order form and n̂ is returned unchanged.
     """
+    normal, p_u, p_v, b_u, b_v = (jnp.asarray(x) for x in (normal, p_u, p_v, b_u, b_v))
+    shapes = {"normal": (3,), "p_u": (3,), "p_v": (3,), "b_u": (), "b_v": ()}
+    for (name, shape), x in zip(shapes.items(), (normal, p_u, p_v, b_u, b_v)):
+        check_shape(name, x, shape)
     n = safe_normalize(normal)
-    p_u, p_v = jnp.asarray(p_u), jnp.asarray(p_v)
     cross = jnp.cross(p_u, p_v)
     area = safe_norm(cross)
     s = jnp.where(cross @ n < 0, -1.0, 1.0)

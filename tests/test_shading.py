@@ -491,3 +491,20 @@ def test_wrong_shapes_raise_naming_expected_and_actual(call, name, expected, act
     assert f"`{name}`" in message and f"shape {expected}" in message and f"got shape {actual}" in message, (
         message
     )
+
+
+def test_arguments_of_the_wrong_shape_are_refused_at_trace_time():
+    v3, v2 = jnp.ones(3), jnp.ones(2)
+    lights, intensity = jnp.ones((1, 3)), jnp.ones((1, 3))
+    with pytest.raises(ValueError, match=r"`normal` must have shape \(3,\), got shape \(2,\)"):
+        jaxtex.phong(v2, v3, lights, intensity)
+    with pytest.raises(ValueError, match=r"`to_viewer` must have shape \(3,\)"):
+        jaxtex.phong(v3, v2, lights, intensity)
+    with pytest.raises(ValueError, match=r"`p_v` must have shape \(3,\)"):
+        jaxtex.bump_normal(v3, v3, v2, 0.1, 0.2)
+    with pytest.raises(ValueError, match=r"`b_u` must have shape \(\), got shape \(2,\)"):
+        jaxtex.bump_normal(v3, v3, v3, v2, 0.2)
+    with pytest.raises(ValueError, match=r"`point` must have shape \(3,\)"):
+        jaxtex.displace(v2, v3, 0.1)
+    with pytest.raises(ValueError, match=r"`height` must have shape \(\)"):
+        jaxtex.displace(v3, v3, v3)
