@@ -338,6 +338,13 @@ class HomographyFit(eqx.Module):
     result: optx.RESULTS
 
 
+def _result_code(value_finite, solver_result, degenerate, finite):
+    """The fit's code: bad input first, then an undetermined fit, then a non-finite value, else the solver's."""
+    result = RESULTS.where(value_finite, solver_result, RESULTS.nonfinite)
+    result = RESULTS.where(degenerate, RESULTS.singular, result)
+    return RESULTS.where(finite, result, RESULTS.nonfinite_input)
+
+
 def _report(H, result, finite, degenerate, *, throw, nonfinite, undetermined, not_converged, failed):
     """Zeros where the data gave no fit; with `throw`, the error for each failure.
 
@@ -511,9 +518,7 @@ def fit_homography(
     rms = safe_sqrt(safe_divide(jnp.sum(weights * per_point), jnp.sum(weights)))
     rms = jnp.where(finite & has_weight, rms, jnp.inf)
 
-    result = RESULTS.where(jnp.all(jnp.isfinite(H)), solution.result, RESULTS.nonfinite)
-    result = RESULTS.where(degenerate, RESULTS.singular, result)
-    result = RESULTS.where(finite, result, RESULTS.nonfinite_input)
+    result = _result_code(jnp.all(jnp.isfinite(H)), solution.result, degenerate, finite)
     H = _report(
         H,
         result,
@@ -727,9 +732,7 @@ def align_images(
     sq = jnp.sum(mask[..., None] * (warped - template) ** 2)
     rms = safe_sqrt(safe_divide(sq, covered * template.shape[2]))
 
-    result = RESULTS.where(any_nonfinite, RESULTS.nonfinite, solution.result)
-    result = RESULTS.where(degenerate, RESULTS.singular, result)
-    result = RESULTS.where(finite, result, RESULTS.nonfinite_input)
+    result = _result_code(~any_nonfinite, solution.result, degenerate, finite)
     rms = jnp.where(finite & (covered > 0), rms, jnp.inf)
     H = _report(
         H,

@@ -37,7 +37,7 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._camera import PinholeCamera
 from ._checks import check_option, check_shape, float_dtype
-from ._fit import ROBUST_LOSSES, _polish, _rcond, _report, _solver
+from ._fit import ROBUST_LOSSES, _polish, _rcond, _report, _result_code, _solver
 from ._numerics import safe_divide, safe_sqrt
 from ._projective import homography_from_points
 from ._surfaces import Cylinder, Sphere
@@ -198,9 +198,7 @@ def _finish(
     """Result code, zeros where undetermined, `throw`; the `PoseFit`."""
     has_weight = jnp.sum(weights) > 0
     rms = jnp.where(finite & has_weight, rms, jnp.inf)
-    result = RESULTS.where(_finite(fitted), solution.result, RESULTS.nonfinite)
-    result = RESULTS.where(degenerate, RESULTS.singular, result)
-    result = RESULTS.where(finite, result, RESULTS.nonfinite_input)
+    result = _result_code(_finite(fitted), solution.result, degenerate, finite)
     fitted = _report(
         fitted,
         result,
