@@ -268,6 +268,13 @@ def _anisotropic(mipmap, uv, J_uv, J, wrap, border, max_anisotropy, axes):
     level 0: bilinear.
     """
     p_max, p_min, axis_texels = _major_axis(J, axes)
+    if max_anisotropy == 1:
+        # One probe, at the centre, at level log2 P_max: trilinear with P_max
+        # as the footprint's size. Written as such, without the probe loop:
+        # the loop's masks let XLA:CPU pull the footprint into every texel
+        # gather, where it ran as scalar code (1.5× the cost of ×2).
+        levels = _trilinear_levels(mipmap, log2_clamped(p_max, 0.0, mipmap.num_levels))
+        return _trilinear_at(levels, uv, wrap, border)
     ratio = safe_divide(p_max, p_min, fallback=float(max_anisotropy))
     # ⌈ratio⌉ of a ratio within rounding of an integer is that integer: an
     # isotropic footprint (ratio 1, the common case) used to come out as

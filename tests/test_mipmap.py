@@ -938,3 +938,24 @@ def test_anisotropic_of_an_isotropic_footprint_is_trilinear():
         np.testing.assert_allclose(
             lookup("anisotropic", UV, J, axes=axes), lookup("trilinear", UV, J), rtol=0, atol=1e-12
         )
+
+
+def test_anisotropic_with_max_anisotropy_1_is_trilinear_of_the_major_axis():
+    # N = min(⌈P_max/P_min⌉, 1) = 1: one probe at log2 P_max — trilinear with
+    # P_max as the size: GL's larger column norm ("columns", measure "gl") or
+    # σ₁ ("singular", measure "singular"). Anisotropic footprints, axis ratio up to 8.
+    rng = np.random.default_rng(31)
+    J = np.stack([uv_jacobian_of(rotation(a) @ np.diag([s, s / r]) @ rotation(b)) for a, b, s, r in
+                  zip(rng.uniform(0, 180, P), rng.uniform(0, 180, P), 2.0 ** rng.uniform(0, 4, P),
+                      rng.uniform(1, 8, P))])  # fmt: skip
+    one_probe = jax.jit(
+        functools.partial(jaxtex.sample_mipmap, filter="anisotropic", max_anisotropy=1, wrap="clamp"),
+        static_argnames="axes",
+    )
+    for axes, measure in (("columns", "gl"), ("singular", "singular")):
+        np.testing.assert_allclose(
+            np.asarray(one_probe(MIPMAP, UV, jnp.asarray(J), axes=axes)),
+            lookup("trilinear", UV, J, measure=measure),
+            rtol=0,
+            atol=1e-12,
+        )
