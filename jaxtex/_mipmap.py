@@ -163,13 +163,21 @@ class _Level(eqx.Module):
     def _table(self, values):
         return jnp.asarray(values, jnp.int32)[self.index]
 
+    def _side(self, axis):
+        sides = [shape[axis] for shape in self.mipmap.shapes]
+        if all(n == max(1, sides[0] >> k) for k, n in enumerate(sides)):
+            # build_mipmap's rule, n_k = max(1, ⌊n₀ / 2^k⌋), as arithmetic:
+            # cheaper per point than a lookup in a table of sizes.
+            return jnp.maximum(1, jnp.right_shift(jnp.int32(sides[0]), self.index))
+        return self._table(sides)  # a pyramid of the user's own
+
     @property
     def height(self):
-        return self._table([h for h, _ in self.mipmap.shapes])
+        return self._side(0)
 
     @property
     def width(self):
-        return self._table([w for _, w in self.mipmap.shapes])
+        return self._side(1)
 
     def lookup(self, uv, *, filter, wrap, border):
         height, width = self.height, self.width

@@ -959,3 +959,20 @@ def test_anisotropic_with_max_anisotropy_1_is_trilinear_of_the_major_axis():
             rtol=0,
             atol=1e-12,
         )
+
+
+def test_a_user_pyramid_with_sides_of_its_own_is_looked_up_at_its_own_sizes():
+    # Sides that do not follow build_mipmap's n_k = max(1, ⌊n₀/2^k⌋): each
+    # level's size must come from the pyramid's own table, not that rule.
+    rng = np.random.default_rng(5)
+    levels = [rng.random(shape + (2,)) for shape in ((8, 8), (5, 6), (3, 2), (1, 1))]
+    mipmap = jaxtex.MipMap.from_levels(levels)
+    uv = jnp.asarray(rng.uniform(0.1, 0.9, (P, 2)))
+    J = jnp.broadcast_to(jnp.diag(jnp.array([2.0 / 8, 2.0 / 8])), (P, 2, 2))  # 2 texels of level 0: λ = 1
+    nearest_level = jax.jit(functools.partial(jaxtex.sample_mipmap, filter="nearest_mipmap", wrap="clamp"))
+    np.testing.assert_allclose(
+        np.asarray(nearest_level(mipmap, uv, J)),
+        np.asarray(sample_level(jnp.asarray(levels[1]), uv, filter="bilinear", wrap="clamp")),
+        rtol=0,
+        atol=1e-12,
+    )
