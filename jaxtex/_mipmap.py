@@ -155,33 +155,33 @@ def build_mipmap(texture: Float[ArrayLike, "H W C"], *, levels: int | None = Non
 
 
 class _Level(eqx.Module):
-    """One level of a MipMap at a traced index: its size and a texel gather."""
+    """One level of a MipMap at a traced index: its size, its offset in the buffer, and a texel gather.
+
+    The size and offset are computed once, when the level is chosen, and
+    shared by every lookup on it (the probes of an anisotropic lookup run
+    in `lax.cond` branches, where XLA would not share them).
+    """
 
     mipmap: MipMap
-    index: Array
+    height: Array
+    width: Array
+    offset: Array
 
-    def _table(self, values):
-        return jnp.asarray(values, jnp.int32)[self.index]
+    @staticmethod
+    def at(mipmap: MipMap, index: Array) -> "_Level":
+        def side(axis):
+            sides = [shape[axis] for shape in mipmap.shapes]
+            if all(n == max(1, sides[0] >> k) for k, n in enumerate(sides)):
+                # build_mipmap's rule, n_k = max(1, ⌊n₀ / 2^k⌋), as arithmetic:
+                # cheaper per point than a lookup in a table of sizes.
+                return jnp.maximum(1, jnp.right_shift(jnp.int32(sides[0]), index))
+            return jnp.asarray(sides, jnp.int32)[index]  # a pyramid of the user's own
 
-    def _side(self, axis):
-        sides = [shape[axis] for shape in self.mipmap.shapes]
-        if all(n == max(1, sides[0] >> k) for k, n in enumerate(sides)):
-            # build_mipmap's rule, n_k = max(1, ⌊n₀ / 2^k⌋), as arithmetic:
-            # cheaper per point than a lookup in a table of sizes.
-            return jnp.maximum(1, jnp.right_shift(jnp.int32(sides[0]), self.index))
-        return self._table(sides)  # a pyramid of the user's own
-
-    @property
-    def height(self):
-        return self._side(0)
-
-    @property
-    def width(self):
-        return self._side(1)
+        offset = jnp.asarray(mipmap.offsets, jnp.int32)[index]
+        return _Level(mipmap, side(0), side(1), offset)
 
     def lookup(self, uv, *, filter, wrap, border):
-        height, width = self.height, self.width
-        offset, buffer = self._table(self.mipmap.offsets), self.mipmap.buffer
+        height, width, offset, buffer = self.height, self.width, self.offset, self.mipmap.buffer
 
         def fetch(iy, ix):
             return buffer.at[offset + iy * width + ix].get(mode="promise_in_bounds")
@@ -193,7 +193,7 @@ class _Level(eqx.Module):
 
 
 def _bilinear_at(mipmap, level, uv, wrap, border):
-    return _Level(mipmap, level).lookup(uv, filter="bilinear", wrap=wrap, border=border)
+    return _Level.at(mipmap, level).lookup(uv, filter="bilinear", wrap=wrap, border=border)
 
 
 # The lookups below are written for arrays of any leading shape (uv `(..., 2)`,
@@ -207,7 +207,7 @@ def _trilinear_levels(mipmap, lam):
     t = lam - lower
     lower = lower.astype(jnp.int32)
     upper = jnp.minimum(lower + 1, mipmap.num_levels - 1)
-    return _Level(mipmap, lower), _Level(mipmap, upper), t
+    return _Level.at(mipmap, lower), _Level.at(mipmap, upper), t
 
 
 def _trilinear_at(levels, uv, wrap, border):
@@ -352,7 +352,7 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
     skipped.
     """
     lines_half, chord_half = bounds
-    L = _Level(mipmap, level)
+    L = _Level.at(mipmap, level)
     height, width = L.height, L.width
     scale = jnp.stack([width, height], axis=-1).astype(uv.dtype)
     centre = uv * scale - 0.5
@@ -383,7 +383,7 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
     p0 = jnp.where(by_rows, centre[..., 0], centre[..., 1])
     q0 = jnp.where(by_rows, centre[..., 1], centre[..., 0])
     fix = WRAPS[wrap][0]
-    offset, buffer = L._table(mipmap.offsets), mipmap.buffer
+    offset, buffer = L.offset, mipmap.buffer
     chord = jnp.arange(-chord_half, chord_half + 1).reshape((1,) * (uv.ndim - 1) + (-1,))
     # Each line's ints broadcast against the chord axis.
     by_rows_, width_, height_, offset_ = (x[..., None] for x in (by_rows, width, height, offset))
@@ -527,7 +527,7 @@ def sample_mipmap(
     uv, J_uv = uv.astype(dtype), jacobian.astype(dtype)
     J = texel_jacobian(J_uv, mipmap.shapes[0])
     if filter in FILTERS:
-        return _Level(mipmap, jnp.zeros((), jnp.int32)).lookup(uv, filter=filter, wrap=wrap, border=border)
+        return _Level.at(mipmap, jnp.zeros((), jnp.int32)).lookup(uv, filter=filter, wrap=wrap, border=border)
     if filter == "anisotropic":
         return _anisotropic(mipmap, uv, J_uv, J, wrap, border, max_anisotropy, axes)
     if filter == "ewa":
