@@ -13,7 +13,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
 
-from ._checks import as_float_array as _vector, check_shape
+from ._checks import as_float_array as _vector, as_shaped, check_shape
 from ._numerics import safe_divide, safe_normalize
 
 
@@ -79,8 +79,7 @@ class PinholeCamera(eqx.Module):
 
     def ray(self, pixel: Float[ArrayLike, "2"]) -> tuple[Float[Array, "3"], Float[Array, "3"]]:
         """The ray through pixel `(x, y)`: `(origin, unit direction)` in world coordinates."""
-        pixel = jnp.asarray(pixel)
-        check_shape("pixel", pixel, (2,))
+        pixel = as_shaped("pixel", pixel, (2,))
         x = (pixel[0] - self.principal[0]) / self.focal[0]
         y = (pixel[1] - self.principal[1]) / self.focal[1]
         d = jnp.stack([x, y, jnp.ones_like(x)])
@@ -88,8 +87,7 @@ class PinholeCamera(eqx.Module):
 
     def project(self, point: Float[ArrayLike, "3"]) -> tuple[Float[Array, "2"], Bool[Array, ""]]:
         """Pixel `(x, y)` of a world point, and whether it lies in front (Z > 0)."""
-        point = jnp.asarray(point)
-        check_shape("point", point, (3,))
+        point = as_shaped("point", point, (3,))
         p = self.world_from_camera[:, :3].T @ (point - self.centre)
         front = p[2] > 0
         x = self.focal[0] * safe_divide(p[0], p[2], where=front) + self.principal[0]

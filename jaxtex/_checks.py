@@ -30,6 +30,13 @@ def check_shape(name: str, x, expected: Sequence[int | None], *, leading: bool =
         raise ValueError(f"`{name}` must have shape {want}, got shape {shape}.")
 
 
+def as_shaped(name: str, x, expected: Sequence[int | None]) -> jax.Array:
+    """`x` as a JAX array of shape `expected` (`None` = any size), or `check_shape`'s error naming both."""
+    x = jnp.asarray(x)
+    check_shape(name, x, expected)
+    return x
+
+
 def check_option(name: str, value, supported: Collection) -> None:
     """Raise `ValueError` naming the supported values when `value` is not one."""
     if value not in supported:

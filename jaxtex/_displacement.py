@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
 
-from ._checks import check_shape
+from ._checks import as_shaped
 from ._numerics import safe_divide, safe_normalize
 from ._surfaces import AbstractSurface
 
@@ -25,10 +25,8 @@ def displace(
     point: Float[ArrayLike, "3"], normal: Float[ArrayLike, "3"], height: Float[ArrayLike, ""]
 ) -> Float[Array, "3"]:
     """The displaced point P′ = P + B N̂ (Blinn's bump formula is the first-order normal of this surface)."""
-    point, normal, height = jnp.asarray(point), jnp.asarray(normal), jnp.asarray(height)
-    check_shape("point", point, (3,))
-    check_shape("normal", normal, (3,))
-    check_shape("height", height, ())
+    point, normal = as_shaped("point", point, (3,)), as_shaped("normal", normal, (3,))
+    height = as_shaped("height", height, ())
     return point + height * safe_normalize(normal)
 
 

@@ -270,10 +270,8 @@ def quad_is_valid(quad: Float[ArrayLike, "4 2"], *, rtol: float | None = None) -
 
     `rtol` defaults to 64 ε of the dtype (rounding in the cross products).
     """
-    quad = jnp.asarray(quad)
-    check_shape("quad", quad, (4, 2))
-    dtype = float_dtype(quad)
-    quad = quad.astype(dtype)
+    quad = _check_quad("quad", quad)
+    dtype = quad.dtype
     rtol = 64 * jnp.finfo(dtype).eps if rtol is None else rtol
     edges = jnp.roll(quad, -1, axis=0) - quad
     nxt = jnp.roll(edges, -1, axis=0)

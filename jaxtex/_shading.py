@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import check_shape
+from ._checks import as_shaped
 from ._numerics import safe_divide, safe_norm, safe_normalize
 from ._sampling import sample
 
@@ -51,13 +51,10 @@ def phong(
     - `light_intensity`: `(L, C)` intensity of each light.
     - `ambient`: I_a; `k_a`, `k_d`, `k_s`: reflectances (scalars or `(C,)`); `shininess`: n.
     """
-    normal, to_viewer = jnp.asarray(normal), jnp.asarray(to_viewer)
-    check_shape("normal", normal, (3,))
-    check_shape("to_viewer", to_viewer, (3,))
-    to_lights = jnp.asarray(to_lights)
-    light_intensity = jnp.asarray(light_intensity)
-    check_shape("to_lights", to_lights, (None, 3))
-    check_shape("light_intensity", light_intensity, (to_lights.shape[0], None))
+    normal = as_shaped("normal", normal, (3,))
+    to_viewer = as_shaped("to_viewer", to_viewer, (3,))
+    to_lights = as_shaped("to_lights", to_lights, (None, 3))
+    light_intensity = as_shaped("light_intensity", light_intensity, (to_lights.shape[0], None))
     n = safe_normalize(normal)
     v = safe_normalize(to_viewer)
     l = safe_normalize(to_lights)
@@ -86,13 +83,11 @@ def height_gradient(
       sign of a derivative (the lecture's B_u is −∂B/∂u).
     - A function uv ↦ B: its exact gradient by autodiff.
     """
-    uv = jnp.asarray(uv)
-    check_shape("uv", uv, (2,))
+    uv = as_shaped("uv", uv, (2,))
     if callable(height):
         g = jax.grad(height)(uv)
         return g[0], g[1]
-    height = jnp.asarray(height)
-    check_shape("height", height, (None, None, 1))
+    height = as_shaped("height", height, (None, None, 1))
     h, w = height.shape[:2]
     du = jnp.array([1 / w, 0], uv.dtype)
     dv = jnp.array([0, 1 / h], uv.dtype)
@@ -123,10 +118,9 @@ def bump_normal(
     Where |N| = 0 (the sphere's poles, where P_u = 0) the perturbation has no
     first-order form and n̂ is returned unchanged.
     """
-    normal, p_u, p_v, b_u, b_v = (jnp.asarray(x) for x in (normal, p_u, p_v, b_u, b_v))
-    shapes = {"normal": (3,), "p_u": (3,), "p_v": (3,), "b_u": (), "b_v": ()}
-    for (name, shape), x in zip(shapes.items(), (normal, p_u, p_v, b_u, b_v)):
-        check_shape(name, x, shape)
+    normal = as_shaped("normal", normal, (3,))
+    p_u, p_v = as_shaped("p_u", p_u, (3,)), as_shaped("p_v", p_v, (3,))
+    b_u, b_v = as_shaped("b_u", b_u, ()), as_shaped("b_v", b_v, ())
     n = safe_normalize(normal)
     cross = jnp.cross(p_u, p_v)
     area = safe_norm(cross)

@@ -27,7 +27,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
 
-from ._checks import as_float_array, check_shape
+from ._checks import as_float_array, as_shaped, check_shape
 from ._numerics import safe_arctan2, safe_divide, safe_norm, safe_normalize, safe_sqrt
 
 TWO_PI = 2 * math.pi
@@ -55,13 +55,6 @@ def _solve_quadratic(a, b, c):
     t1 = safe_divide(q, a)
     t2 = safe_divide(c, q)
     return jnp.minimum(t1, t2), jnp.maximum(t1, t2), real
-
-
-def _arg(name, x, shape):
-    """`x` as an array of the shape a surface method expects, or a trace-time error naming both."""
-    x = jnp.asarray(x)
-    check_shape(name, x, shape)
-    return x
 
 
 def _pick_root(t_near, t_far, near_ok, far_ok):
@@ -123,13 +116,13 @@ class Plane(AbstractSurface):
             check_shape(f"Plane.{name}", getattr(self, name), (3,))
 
     def point(self, uv):
-        uv = _arg("uv", uv, (2,))
+        uv = as_shaped("uv", uv, (2,))
         return self.origin + uv[0] * self.u_axis + uv[1] * self.v_axis
 
     def uv(self, point):
         # Orthogonal projection, in (U, V) coordinates: the normal equations
         # [U·U U·V; U·V V·V] (u, v) = (U·d, V·d), solved by Cramer's rule.
-        d = _arg("point", point, (3,)) - self.origin
+        d = as_shaped("point", point, (3,)) - self.origin
         uu, uv_, vv = self.u_axis @ self.u_axis, self.u_axis @ self.v_axis, self.v_axis @ self.v_axis
         du, dv = self.u_axis @ d, self.v_axis @ d
         det = uu * vv - uv_ * uv_
@@ -139,22 +132,22 @@ class Plane(AbstractSurface):
         return safe_normalize(jnp.cross(self.u_axis, self.v_axis))
 
     def normal(self, uv):
-        _arg("uv", uv, (2,))  # constant in uv
+        as_shaped("uv", uv, (2,))  # constant in uv
         return self._unit_normal()
 
     def tangents(self, uv):
-        _arg("uv", uv, (2,))  # constant in uv
+        as_shaped("uv", uv, (2,))  # constant in uv
         return self.u_axis, self.v_axis
 
     def intersect(self, origin, direction, *, t_min=0.0):
         n = jnp.cross(self.u_axis, self.v_axis)
-        denom = n @ _arg("direction", direction, (3,))
-        t = safe_divide(n @ (self.origin - _arg("origin", origin, (3,))), denom)
+        denom = n @ as_shaped("direction", direction, (3,))
+        t = safe_divide(n @ (self.origin - as_shaped("origin", origin, (3,))), denom)
         hit = (denom != 0) & (t > t_min)
         return jnp.where(hit, t, 0.0), hit
 
     def height_above(self, point):
-        return self._unit_normal() @ (_arg("point", point, (3,)) - self.origin)
+        return self._unit_normal() @ (as_shaped("point", point, (3,)) - self.origin)
 
     def offset(self, distance):
         return Plane(self.origin + distance * self._unit_normal(), self.u_axis, self.v_axis)
@@ -182,10 +175,10 @@ class Cylinder(AbstractSurface):
         check_shape("Cylinder.world_from_local", self.world_from_local, (3, 3))
 
     def _local(self, point, name="point"):
-        return self.world_from_local.T @ (_arg(name, point, (3,)) - self.center)
+        return self.world_from_local.T @ (as_shaped(name, point, (3,)) - self.center)
 
     def point(self, uv):
-        uv = _arg("uv", uv, (2,))
+        uv = as_shaped("uv", uv, (2,))
         phi = TWO_PI * uv[0]
         local = jnp.stack([self.radius * jnp.cos(phi), self.radius * jnp.sin(phi), self.height * (0.5 - uv[1])])
         return self.center + self.world_from_local @ local
@@ -197,11 +190,11 @@ class Cylinder(AbstractSurface):
         return jnp.stack([u, 0.5 - safe_divide(z, self.height)])
 
     def normal(self, uv):
-        phi = TWO_PI * _arg("uv", uv, (2,))[0]
+        phi = TWO_PI * as_shaped("uv", uv, (2,))[0]
         return self.world_from_local @ jnp.stack([jnp.cos(phi), jnp.sin(phi), jnp.zeros_like(phi)])
 
     def tangents(self, uv):
-        phi = TWO_PI * _arg("uv", uv, (2,))[0]
+        phi = TWO_PI * as_shaped("uv", uv, (2,))[0]
         zero = jnp.zeros_like(phi)
         p_u = TWO_PI * self.radius * jnp.stack([-jnp.sin(phi), jnp.cos(phi), zero])
         p_v = jnp.stack([zero, zero, -self.height * jnp.ones_like(phi)])
@@ -209,7 +202,7 @@ class Cylinder(AbstractSurface):
 
     def intersect(self, origin, direction, *, t_min=0.0):
         o = self._local(origin, "origin")
-        d = self.world_from_local.T @ _arg("direction", direction, (3,))
+        d = self.world_from_local.T @ as_shaped("direction", direction, (3,))
         a = d[0] ** 2 + d[1] ** 2
         b = 2 * (o[0] * d[0] + o[1] * d[1])
         c = o[0] ** 2 + o[1] ** 2 - self.radius**2
@@ -249,7 +242,7 @@ class Sphere(AbstractSurface):
         check_shape("Sphere.world_from_local", self.world_from_local, (3, 3))
 
     def _direction(self, uv):
-        uv = _arg("uv", uv, (2,))
+        uv = as_shaped("uv", uv, (2,))
         phi, theta = TWO_PI * uv[0], math.pi * uv[1]
         return jnp.stack([jnp.sin(theta) * jnp.cos(phi), jnp.sin(theta) * jnp.sin(phi), jnp.cos(theta)])
 
@@ -257,7 +250,7 @@ class Sphere(AbstractSurface):
         return self.center + self.radius * (self.world_from_local @ self._direction(uv))
 
     def uv(self, point):
-        x, y, z = self.world_from_local.T @ (_arg("point", point, (3,)) - self.center)
+        x, y, z = self.world_from_local.T @ (as_shaped("point", point, (3,)) - self.center)
         phi = safe_arctan2(y, x)
         # θ by arctan2 rather than arccos(z/|p|): arccos has infinite slope at the poles.
         theta = safe_arctan2(safe_norm(jnp.stack([x, y])), z)
@@ -267,7 +260,7 @@ class Sphere(AbstractSurface):
         return self.world_from_local @ self._direction(uv)
 
     def tangents(self, uv):
-        uv = _arg("uv", uv, (2,))
+        uv = as_shaped("uv", uv, (2,))
         phi, theta = TWO_PI * uv[0], math.pi * uv[1]
         s, c = jnp.sin(theta), jnp.cos(theta)
         p_u = TWO_PI * self.radius * jnp.stack([-s * jnp.sin(phi), s * jnp.cos(phi), jnp.zeros_like(phi)])
@@ -275,13 +268,13 @@ class Sphere(AbstractSurface):
         return self.world_from_local @ p_u, self.world_from_local @ p_v
 
     def intersect(self, origin, direction, *, t_min=0.0):
-        o = _arg("origin", origin, (3,)) - self.center
-        d = _arg("direction", direction, (3,))
+        o = as_shaped("origin", origin, (3,)) - self.center
+        d = as_shaped("direction", direction, (3,))
         t_near, t_far, real = _solve_quadratic(d @ d, 2 * (o @ d), o @ o - self.radius**2)
         return _pick_root(t_near, t_far, real & (t_near > t_min), real & (t_far > t_min))
 
     def height_above(self, point):
-        return safe_norm(_arg("point", point, (3,)) - self.center) - self.radius
+        return safe_norm(as_shaped("point", point, (3,)) - self.center) - self.radius
 
     def offset(self, distance):
         return Sphere(self.center, self.radius + distance, self.world_from_local)
