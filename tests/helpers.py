@@ -5,6 +5,15 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
+
+
+def assert_raises_wrong_shape(call, name, expected, actual):
+    """`call()` raises `check_shape`'s error: "`name` must have shape expected, got shape actual"."""
+    with pytest.raises(ValueError) as info:
+        call()
+    message = str(info.value)
+    assert f"`{name}` must have shape {expected}, got shape {actual}" in message, message
 
 
 def numerical_grad(f, x, *, step=1e-6):

@@ -13,7 +13,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import assert_dtype, assert_eager_matches_jit, assert_vmap_matches_loop, numerical_grad
+from helpers import (
+    assert_dtype,
+    assert_raises_wrong_shape,
+    assert_eager_matches_jit,
+    assert_vmap_matches_loop,
+    numerical_grad,
+)
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -283,12 +289,7 @@ def test_float32_in_float32_out():
     ],
 )
 def test_wrong_shapes_raise_naming_expected_and_actual(call, name, expected, actual):
-    with pytest.raises(ValueError) as info:
-        call()
-    message = str(info.value)
-    assert f"`{name}`" in message and f"shape {expected}" in message and f"got shape {actual}" in message, (
-        message
-    )
+    assert_raises_wrong_shape(call, name, expected, actual)
 
 
 def test_look_at_refuses_a_view_along_up():

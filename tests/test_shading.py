@@ -15,7 +15,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import assert_dtype, assert_eager_matches_jit, assert_vmap_matches_loop, numerical_grad, frame
+from helpers import (
+    assert_dtype,
+    assert_raises_wrong_shape,
+    assert_eager_matches_jit,
+    assert_vmap_matches_loop,
+    numerical_grad,
+    frame,
+)
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -482,29 +489,15 @@ def test_float32_in_float32_out():
         (lambda: jaxtex.phong(NORMAL, VIEWER, LIGHTS, INTENSITY[:3]), "light_intensity", "(4, n)", "(3, 3)"),
         (lambda: jaxtex.height_gradient(TEXTURE[..., 0], np.zeros(2)), "height", "(n, n, 1)", "(10, 14)"),
         (lambda: jaxtex.height_gradient(TEXTURE, np.zeros(3)), "uv", "(2,)", "(3,)"),
+        (lambda: jaxtex.phong(np.ones(2), VIEWER, LIGHTS, INTENSITY), "normal", "(3,)", "(2,)"),
+        (lambda: jaxtex.phong(NORMAL, np.ones(2), LIGHTS, INTENSITY), "to_viewer", "(3,)", "(2,)"),
+        (lambda: jaxtex.bump_normal(np.ones(3), np.ones(3), np.ones(2), 0.1, 0.2), "p_v", "(3,)", "(2,)"),
+        (lambda: jaxtex.bump_normal(np.ones(3), np.ones(3), np.ones(3), np.ones(2), 0.2), "b_u", "()",
+         "(2,)"),  # fmt: skip
+        (lambda: jaxtex.displace(np.ones(2), np.ones(3), 0.1), "point", "(3,)", "(2,)"),
+        (lambda: jaxtex.displace(np.ones(3), np.ones(3), np.ones(3)), "height", "()", "(3,)"),
     ],
 )
 def test_wrong_shapes_raise_naming_expected_and_actual(call, name, expected, actual):
-    with pytest.raises(ValueError) as info:
-        call()
-    message = str(info.value)
-    assert f"`{name}`" in message and f"shape {expected}" in message and f"got shape {actual}" in message, (
-        message
-    )
+    assert_raises_wrong_shape(call, name, expected, actual)
 
-
-def test_arguments_of_the_wrong_shape_are_refused_at_trace_time():
-    v3, v2 = jnp.ones(3), jnp.ones(2)
-    lights, intensity = jnp.ones((1, 3)), jnp.ones((1, 3))
-    with pytest.raises(ValueError, match=r"`normal` must have shape \(3,\), got shape \(2,\)"):
-        jaxtex.phong(v2, v3, lights, intensity)
-    with pytest.raises(ValueError, match=r"`to_viewer` must have shape \(3,\)"):
-        jaxtex.phong(v3, v2, lights, intensity)
-    with pytest.raises(ValueError, match=r"`p_v` must have shape \(3,\)"):
-        jaxtex.bump_normal(v3, v3, v2, 0.1, 0.2)
-    with pytest.raises(ValueError, match=r"`b_u` must have shape \(\), got shape \(2,\)"):
-        jaxtex.bump_normal(v3, v3, v3, v2, 0.2)
-    with pytest.raises(ValueError, match=r"`point` must have shape \(3,\)"):
-        jaxtex.displace(v2, v3, 0.1)
-    with pytest.raises(ValueError, match=r"`height` must have shape \(\)"):
-        jaxtex.displace(v3, v3, v3)

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import assert_dtype, assert_eager_matches_jit, numerical_grad
+from helpers import assert_dtype, assert_raises_wrong_shape, assert_eager_matches_jit, numerical_grad
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -789,10 +789,7 @@ def test_float32_in_float32_out(kind):
     ],
 )
 def test_wrong_shapes_raise_naming_expected_and_actual(make, name, expected, actual):
-    with pytest.raises(ValueError) as info:
-        make()
-    message = str(info.value)
-    assert name in message and f"shape {expected}" in message and f"got shape {actual}" in message, message
+    assert_raises_wrong_shape(make, name, expected, actual)
 
 
 @pytest.mark.parametrize("kind", SURFACES)
@@ -804,11 +801,12 @@ def test_method_arguments_of_the_wrong_shape_are_refused_at_trace_time(kind):
         "point": [surface.uv, surface.height_above],
     }
     for name, methods in calls.items():
-        expected = "2" if name == "uv" else "3"
+        expected, actual = ("(2,)", "(3,)") if name == "uv" else ("(3,)", "(2,)")
         for method in methods:
-            with pytest.raises(ValueError, match=rf"`{name}` must have shape \({expected},\)"):
-                jax.jit(lambda x, method=method: method(x))(uv if name == "uv" else point)
-    with pytest.raises(ValueError, match=r"`origin` must have shape \(3,\)"):
-        surface.intersect(np.zeros(2), np.ones(3))
-    with pytest.raises(ValueError, match=r"`direction` must have shape \(3,\)"):
-        surface.intersect(np.zeros(3), np.ones((1, 3)))
+            jitted = jax.jit(lambda x, method=method: method(x))
+            call = functools.partial(jitted, uv if name == "uv" else point)
+            assert_raises_wrong_shape(call, name, expected, actual)
+    assert_raises_wrong_shape(lambda: surface.intersect(np.zeros(2), np.ones(3)), "origin", "(3,)", "(2,)")
+    assert_raises_wrong_shape(
+        lambda: surface.intersect(np.zeros(3), np.ones((1, 3))), "direction", "(3,)", "(1, 3)"
+    )

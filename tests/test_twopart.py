@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import assert_dtype, assert_eager_matches_jit, numerical_grad, frame
+from helpers import assert_dtype, assert_raises_wrong_shape, assert_eager_matches_jit, numerical_grad, frame
 
 import jaxtex
 
@@ -349,7 +349,6 @@ def test_a_method_without_its_input_raises(method, missing):
     ],
 )
 def test_wrong_shapes_raise_naming_expected_and_actual(point, normal, name, actual):
-    with pytest.raises(ValueError) as info:
-        jaxtex.o_map(CYLINDER, point, normal, method="surface_normal")
-    message = str(info.value)
-    assert f"`{name}`" in message and "shape (3,)" in message and f"got shape {actual}" in message, message
+    assert_raises_wrong_shape(
+        lambda: jaxtex.o_map(CYLINDER, point, normal, method="surface_normal"), name, "(3,)", actual
+    )
