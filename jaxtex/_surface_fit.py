@@ -473,9 +473,19 @@ def fit_camera_pose(
 # ------------------------------------------------------------------- surfaces
 
 
-def _fit_surface(fn, uv, pixels, camera, init, weights, *, num_params, build, size, options, undetermined):
-    """The body of `fit_cylinder` and `fit_sphere`: the surface `build(init, δ, s)`, `point(uv)` projected."""
+def _fit_surface(
+    fn, uv, pixels, camera, init, weights, *, kind, minimum, num_params, build, size, options, undetermined
+):
+    """The body of `fit_cylinder` and `fit_sphere`: the surface `build(init, δ, s)`, `point(uv)` projected.
+
+    Checks first (trace time): the options, N ≥ `minimum` points, `init` a `kind`, the camera.
+    """
     robust, scale, solver, max_steps, rcond, throw = options
+    _check_options(robust, max_steps)
+    uv, pixels, weights = _check_points("uv", uv, pixels, weights, dim=2, minimum=minimum,
+                                        why=f"{num_params} parameters")  # fmt: skip
+    if not isinstance(init, kind):
+        raise TypeError(f"`init` must be a jaxtex.{kind.__name__}, got {type(init).__name__}.")
     if not isinstance(camera, PinholeCamera):
         raise TypeError(f"`camera` must be a jaxtex.PinholeCamera, got {type(camera).__name__}.")
     arrays = [uv, pixels, *jax.tree_util.tree_leaves(camera), *jax.tree_util.tree_leaves(init)]
@@ -575,13 +585,10 @@ def fit_cylinder(
 
     **Returns:** a `jaxtex.PoseFit` whose `value` is the fitted `Cylinder`.
     """
-    fn = "fit_cylinder"
-    _check_options(robust, max_steps)
-    uv, pixels, weights = _check_points("uv", uv, pixels, weights, dim=2, minimum=4, why="7 parameters")
-    if not isinstance(init, Cylinder):
-        raise TypeError(f"`init` must be a jaxtex.Cylinder, got {type(init).__name__}.")
     return _fit_surface(
-        fn, uv, pixels, camera, init, weights,
+        "fit_cylinder", uv, pixels, camera, init, weights,
+        kind=Cylinder,
+        minimum=4,
         num_params=7,
         build=_build_cylinder,
         size=lambda c: safe_sqrt(c.radius**2 + (c.height / 2) ** 2),
@@ -640,13 +647,10 @@ def fit_sphere(
 
     **Returns:** a `jaxtex.PoseFit` whose `value` is the fitted `Sphere`.
     """
-    fn = "fit_sphere"
-    _check_options(robust, max_steps)
-    uv, pixels, weights = _check_points("uv", uv, pixels, weights, dim=2, minimum=3, why="6 parameters")
-    if not isinstance(init, Sphere):
-        raise TypeError(f"`init` must be a jaxtex.Sphere, got {type(init).__name__}.")
     return _fit_surface(
-        fn, uv, pixels, camera, init, weights,
+        "fit_sphere", uv, pixels, camera, init, weights,
+        kind=Sphere,
+        minimum=3,
         num_params=6,
         build=_build_sphere,
         size=lambda s: s.radius,
