@@ -44,6 +44,11 @@ def _matmul(A, B):
     return tuple(tuple(sum(A[i][k] * B[k][j] for k in range(3)) for j in range(3)) for i in range(3))
 
 
+def _flat(rows):
+    """The nine entries as one vector, by a single stack (a stack of stacked rows ran ~1.5× slower)."""
+    return jnp.stack([entry for row in rows for entry in row])
+
+
 def _scaled(rows, s):
     return tuple(tuple(s * entry for entry in row) for row in rows)
 
@@ -76,7 +81,7 @@ def _normalized(H):
     entry in each consumer (the Frobenius norm, the reciprocal, each output
     entry), 1.8× slower at 10,000 quads.
     """
-    m = jnp.stack([entry for row in H for entry in row])
+    m = _flat(H)
     s = jnp.abs(m[8])
     front = s > 0
     scale = jnp.where(front, s, safe_sqrt(jnp.sum(m * m)))
@@ -154,7 +159,7 @@ def square_to_quad(quad: Float[ArrayLike, "4 2"]) -> Float[Array, "3 3"]:
     zero gradients. `quad_is_valid` tells these and the other bad quads apart.
     """
     H = _heckbert(_check_quad("quad", quad))
-    return jnp.stack([entry for row in H for entry in row]).reshape(3, 3)
+    return _flat(H).reshape(3, 3)
 
 
 def invert_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
