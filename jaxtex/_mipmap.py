@@ -37,7 +37,7 @@ from jaxtyping import Array, ArrayLike, Float
 from ._checks import check_option, check_shape, float_dtype
 from ._footprint import MEASURES, column_norms, log2_clamped, num_levels_for, singular_values, texel_jacobian
 from ._numerics import safe_divide, safe_sqrt
-from ._sampling import FILTERS, WRAPS, _reduce, check_image, interpolate
+from ._sampling import FILTERS, WRAPS, _reduce, check_image, interpolate, take_rows, weighted
 
 MIP_FILTERS = ("nearest", "bilinear", "bicubic", "nearest_mipmap", "trilinear", "anisotropic", "ewa")
 ANISOTROPIC_AXES = ("columns", "singular")
@@ -184,7 +184,7 @@ class _Level(eqx.Module):
         height, width, offset, buffer = self.height, self.width, self.offset, self.mipmap.buffer
 
         def fetch(iy, ix):
-            return buffer.at[offset + iy * width + ix].get(mode="promise_in_bounds")
+            return take_rows(buffer, offset + iy * width + ix)
 
         x = uv[..., 0] * width - 0.5
         y = uv[..., 1] * height - 0.5
@@ -215,7 +215,7 @@ def _trilinear_at(levels, uv, wrap, border):
     lower, upper, t = levels
     a = lower.lookup(uv, filter="bilinear", wrap=wrap, border=border)
     b = upper.lookup(uv, filter="bilinear", wrap=wrap, border=border)
-    return a + t[..., None] * (b - a)
+    return a + weighted(t, b - a)
 
 
 def _trilinear(mipmap, lam, uv, wrap, border):
@@ -405,10 +405,10 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
             t = jnp.where(by_rows_, q[..., None], p).astype(jnp.int32)
             inside = (s >= 0) & (s < width_) & (t >= 0) & (t < height_)
             index = offset_ + fix(t, height_) * width_ + fix(s, width_)
-            texel = buffer.at[index].get(mode="promise_in_bounds")
+            texel = take_rows(buffer, index)
             if wrap == "border":
                 texel = jnp.where(inside[..., None], texel, jnp.broadcast_to(border, texel.shape))
-            return total + jnp.sum(w[..., None] * texel, axis=-2), weight_sum + jnp.sum(w, axis=-1)
+            return total + jnp.sum(weighted(w, texel), axis=-2), weight_sum + jnp.sum(w, axis=-1)
 
         return _where_needed(dq * dq < alpha, taps, carry)
 
@@ -455,12 +455,12 @@ def _ewa(mipmap, uv, J_uv, J, wrap, border, max_anisotropy):
     fine_bounds, coarse_bounds = _ewa_bounds(max_anisotropy)
     a = _ewa_level(mipmap, lower, uv, major, minor, wrap, border, fine_bounds)
     b = _ewa_level(mipmap, upper, uv, major, minor, wrap, border, coarse_bounds)
-    ewa = a + t[..., None] * (b - a)
+    ewa = a + weighted(t, b - a)
     # Magnification: below a texel the Gaussian would blur, so hand over to
     # bilinear at level 0, smoothly while the major axis grows from 1 to 2 texels.
     blend = jnp.clip(log2_clamped(major_len, 0.0, 2.0), 0, 1)
     bilinear = _bilinear_at(mipmap, jnp.zeros((), jnp.int32), uv, wrap, border)
-    return bilinear + blend[..., None] * (ewa - bilinear)
+    return bilinear + weighted(blend, ewa - bilinear)
 
 
 def check_mip_options(filter, wrap, measure, axes, max_anisotropy):

@@ -7,10 +7,14 @@ the sum over the product of the two lists (the structure of
 integer index into range; adding a filter or a mode is adding an entry.
 """
 
+import functools
 import itertools
 from collections.abc import Callable
 
+import jax
 import jax.numpy as jnp
+from jax import lax
+from jax.custom_derivatives import SymbolicZero
 from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import check_option, check_shape, float_dtype
@@ -103,6 +107,54 @@ def _reduce(x, n, wrap, radius):
     return x - p * jnp.floor(x / p)
 
 
+def take_rows(buffer: Float[Array, "N C"], index: Array) -> Float[Array, "*batch C"]:
+    """`buffer[index]`: the rows of an `(N, C)` buffer at int32 indices already in [0, N), any shape.
+
+    One `lax.gather` of whole rows. `buffer.at[iy, ix].get(mode="promise_in_bounds")`
+    on the `(H, W, C)` image gathers the same texels, but still maps negative
+    indices with a select per point and first stacks (iy, ix) into an `(…, 2)`
+    array; and the transpose of a 2-D gather (the image gradient) keeps that
+    stacked index as an extra kernel per tap. The flat row index avoids both.
+    """
+    dims = lax.GatherDimensionNumbers(offset_dims=(index.ndim,), collapsed_slice_dims=(0,), start_index_map=(0,))
+    return lax.gather(
+        buffer, index[..., None], dims, (1, buffer.shape[1]), mode=lax.GatherScatterMode.PROMISE_IN_BOUNDS
+    )
+
+
+@jax.custom_jvp
+def weighted(weight: Float[Array, "*batch"], values: Float[Array, "*batch C"]) -> Float[Array, "*batch C"]:
+    """`weight[..., None] * values`: values scaled by one weight per point.
+
+    The same product, with a derivative written for XLA:CPU. Reverse mode
+    transposes the broadcast of `weight` into a sum over the minor axis of
+    size C, which XLA:CPU runs several times slower than a sum of C slices;
+    so the tangent repeats `d_weight` over the channels by a concatenate,
+    whose transpose is those slices (∂warp/∂H about a quarter faster,
+    benchmarks/RESULTS.md). The primal keeps the broadcast: a concatenate
+    there would give each channel its own copy of the weight's arithmetic,
+    and copies that XLA compiles apart may round differently (fused
+    multiply-adds), which a tap's index, computed from the same coordinate,
+    cannot follow.
+    """
+    return weight[..., None] * values
+
+
+@functools.partial(weighted.defjvp, symbolic_zeros=True)
+def _weighted_jvp(primals, tangents):
+    weight, values = primals
+    d_weight, d_values = tangents
+    tangent = None
+    if not isinstance(d_weight, SymbolicZero):
+        tangent = jnp.concatenate([d_weight[..., None]] * values.shape[-1], axis=-1) * values
+    if not isinstance(d_values, SymbolicZero):
+        term = weight[..., None] * d_values
+        tangent = term if tangent is None else tangent + term
+    if tangent is None:
+        tangent = jnp.zeros(jnp.broadcast_shapes(weight.shape + (1,), values.shape), values.dtype)
+    return weighted(weight, values), tangent
+
+
 def check_image(name: str, image) -> Array:
     """An `(H, W, C)` floating-point image, or a trace-time error saying what came instead."""
     image = jnp.asarray(image)
@@ -188,13 +240,13 @@ def interpolate(
         texel = fetch(fix(iy, height), fix(ix, width))
         weight = (wy * wx).astype(dtype)
         masked = jnp.where(inside, weight, 0)
-        term = (masked if wrap == "border" else weight)[..., None] * texel
+        term = weighted(masked if wrap == "border" else weight, texel)
         value = term if value is None else value + term
         weight_total = weight_total + weight
         weight_inside = weight_inside + masked
     if wrap == "border":
         outside = jnp.where(valid, weight_total - weight_inside, 1)
-        value = value + outside[..., None] * border.reshape((1,) * (value.ndim - 1) + border.shape)
+        value = value + weighted(outside, border.reshape((1,) * outside.ndim + border.shape))
     else:
         value = jnp.where(valid[..., None], value, jnp.broadcast_to(border, value.shape))
     return value, jnp.clip(weight_inside, 0, 1)
@@ -213,12 +265,19 @@ def remap_with_coverage(
     height, width, channels = image.shape
     border = border_vector(border, channels, image.dtype)
 
-    def fetch(iy, ix):
-        return image.at[iy, ix].get(mode="promise_in_bounds")
+    rows = image.reshape(height * width, channels)
 
-    return interpolate(
+    def fetch(iy, ix):
+        return take_rows(rows, iy * width + ix)
+
+    value, coverage = interpolate(
         fetch, source_xy[..., 0], source_xy[..., 1], valid, height, width, filter=filter, wrap=wrap, border=border
     )
+    # A no-op on values. In reverse mode its transpose stands on the cotangent
+    # of `value`, and that changes how XLA:CPU fuses the backward pass: measured
+    # on the 1024² warp, ∂/∂image takes about 15 % and ∂/∂H about 10 % less CPU
+    # time with it, the forward pass the same (benchmarks/RESULTS.md).
+    return lax.optimization_barrier(value), coverage
 
 
 def remap(

@@ -286,6 +286,34 @@ def test_sample_gradients_match_finite_differences():
     assert_grad_matches_fd(lambda uv: loss(TEX, uv), uv, step=1e-7, atol=1e-6)
 
 
+def test_forward_mode_matches_finite_differences():
+    # The tap weights carry a hand-written JVP (`weighted`), which reverse mode
+    # transposes (checked above); this checks the JVP itself, as jvp, jacfwd
+    # and linearize use it (Gauss-Newton fits): J·t against the central
+    # difference along t, for each argument's tangent alone (the others then
+    # reach the rule as symbolic zeros) and for all at once.
+    def f(tex, xy, border):
+        return jaxtex.remap(tex, xy, filter="bilinear", wrap="border", border=border)
+
+    primals = (jnp.asarray(TEX), jnp.asarray(GRAD_XY), jnp.asarray(BORDER))
+    rng = np.random.default_rng(3)
+    tangents = [jnp.asarray(rng.normal(size=p.shape)) for p in primals]
+    step = 1e-6
+    for live in ((0,), (1,), (2,), (0, 1, 2)):
+
+        def f_live(*args, live=live):
+            given = dict(zip(live, args))
+            return f(*[given.get(i, p) for i, p in enumerate(primals)])
+
+        at, along = tuple(primals[i] for i in live), tuple(tangents[i] for i in live)
+        forward = jax.jvp(f_live, at, along)[1]
+        numeric = (
+            f_live(*[p + step * t for p, t in zip(at, along)]) - f_live(*[p - step * t for p, t in zip(at, along)])
+        ) / (2 * step)
+        assert np.all(np.isfinite(forward))
+        np.testing.assert_allclose(forward, numeric, rtol=1e-5, atol=1e-7)
+
+
 def test_uv_pixel_gradients_match_finite_differences():
     xy, r = GRAD_XY[:14], GRAD_R[:14]  # the finite points
     assert_grad_matches_fd(jax.jit(lambda uv: jnp.sum(jaxtex.uv_to_pixel(uv, (HEIGHT, WIDTH)) * r)), xy / 10)
