@@ -30,10 +30,10 @@ def check_shape(name: str, x, expected: Sequence[int | None], *, leading: bool =
         raise ValueError(f"`{name}` must have shape {want}, got shape {shape}.")
 
 
-def as_shaped(name: str, x, expected: Sequence[int | None]) -> jax.Array:
-    """`x` as a JAX array of shape `expected` (`None` = any size), or `check_shape`'s error naming both."""
+def as_shaped(name: str, x, expected: Sequence[int | None], *, leading: bool = False) -> jax.Array:
+    """`x` as a JAX array of shape `expected` (`None` = any size; `leading` as in `check_shape`), or its error."""
     x = jnp.asarray(x)
-    check_shape(name, x, expected)
+    check_shape(name, x, expected, leading=leading)
     return x
 
 

@@ -34,7 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from ._checks import check_option, check_shape, float_dtype
+from ._checks import as_shaped, check_option, float_dtype
 from ._coords import uv_to_pixel
 from ._footprint import mip_level
 from ._mipmap import MIP_FILTERS, MipMap, build_mipmap, sample_mipmap
@@ -61,9 +61,8 @@ def reflect(d: Float[ArrayLike, "*batch 3"], n: Float[ArrayLike, "*batch 3"]) ->
 
     **Returns:** `(..., 3)` reflected direction.
     """
-    d, n = jnp.asarray(d), jnp.asarray(n)
-    check_shape("d", d, (3,), leading=True)
-    check_shape("n", n, (3,), leading=True)
+    d = as_shaped("d", d, (3,), leading=True)
+    n = as_shaped("n", n, (3,), leading=True)
     dtype = float_dtype(d, n)
     d, n = jnp.broadcast_arrays(d.astype(dtype), n.astype(dtype))
     return d - 2 * jnp.sum(d * n, axis=-1, keepdims=True) * n
@@ -74,16 +73,13 @@ def reflect(d: Float[ArrayLike, "*batch 3"], n: Float[ArrayLike, "*batch 3"]) ->
 
 def _check_directions(direction, d_direction, world_from_env, *extra):
     """Shapes checked, one floating dtype for all; returns the arrays cast to it."""
-    direction = jnp.asarray(direction)
-    check_shape("direction", direction, (3,), leading=True)
+    direction = as_shaped("direction", direction, (3,), leading=True)
     arrays = [direction]
     if d_direction is not None:
-        d_direction = jnp.asarray(d_direction)
-        check_shape("d_direction", d_direction, direction.shape + (2,))
+        d_direction = as_shaped("d_direction", d_direction, direction.shape + (2,))
         arrays.append(d_direction)
     if world_from_env is not None:
-        world_from_env = jnp.asarray(world_from_env)
-        check_shape("world_from_env", world_from_env, (3, 3))
+        world_from_env = as_shaped("world_from_env", world_from_env, (3, 3))
         arrays.append(world_from_env)
     dtype = float_dtype(*arrays, *extra)
 

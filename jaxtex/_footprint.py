@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import check_option, check_shape, float_dtype, over_points
+from ._checks import as_shaped, check_option, float_dtype, over_points
 from ._numerics import safe_sqrt
 
 
@@ -40,8 +40,7 @@ def uv_jacobian(
     **Returns:** `(uv, J)` with `J[..., i, j] = ∂uv_i/∂p_j`, the footprint that
     `mip_level` and `sample_mipmap` take (pbrt's `dsdx, dsdy, dtdx, dtdy`).
     """
-    pixel = jnp.asarray(pixel)
-    check_shape("pixel", pixel, (2,), leading=True)
+    pixel = as_shaped("pixel", pixel, (2,), leading=True)
 
     def one(p):
         # One linearization, two tangents: the primal is computed once.
@@ -140,8 +139,7 @@ def mip_level(
     Finite, with zero gradient, at a zero Jacobian (pure magnification): no
     log2(0). `num_levels` defaults to the full pyramid of `texture_shape`.
     """
-    jacobian = jnp.asarray(jacobian)
-    check_shape("jacobian", jacobian, (2, 2), leading=True)
+    jacobian = as_shaped("jacobian", jacobian, (2, 2), leading=True)
     check_option("measure", measure, MEASURES)
     if len(texture_shape) != 2 or not all(isinstance(n, numbers.Integral) and n >= 1 for n in texture_shape):
         raise ValueError(f"`texture_shape` must be (height, width) of positive ints, got {texture_shape!r}.")

@@ -34,7 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import check_option, check_shape, float_dtype
+from ._checks import as_shaped, check_option, float_dtype
 from ._footprint import MEASURES, column_norms, log2_clamped, num_levels_for, singular_values, texel_jacobian
 from ._numerics import safe_divide, safe_sqrt
 from ._sampling import FILTERS, WRAPS, _reduce, check_image, interpolate, take_rows, weighted
@@ -513,10 +513,8 @@ def sample_mipmap(
     if not isinstance(mipmap, MipMap):
         raise TypeError(f"`mipmap` must be a jaxtex.MipMap (from build_mipmap), got {type(mipmap).__name__}.")
     check_mip_options(filter, wrap, measure, axes, max_anisotropy)
-    uv = jnp.asarray(uv)
-    jacobian = jnp.asarray(jacobian)
-    check_shape("uv", uv, (2,), leading=True)
-    check_shape("jacobian", jacobian, uv.shape + (2,))
+    uv = as_shaped("uv", uv, (2,), leading=True)
+    jacobian = as_shaped("jacobian", jacobian, uv.shape + (2,))
     dtype = float_dtype(mipmap.buffer, uv, jacobian)
     border = jnp.broadcast_to(jnp.asarray(border, dtype), (mipmap.channels,))
     mipmap = jax.tree_util.tree_map(lambda b: b.astype(dtype), mipmap)

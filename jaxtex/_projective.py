@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
 
-from ._checks import check_shape, float_dtype, over_points
+from ._checks import as_shaped, check_shape, float_dtype, over_points
 from ._numerics import safe_divide, safe_sqrt
 
 # Corners of the abstract parameter square, in the order `square_to_quad` maps them.
@@ -97,14 +97,12 @@ def normalize_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
     Where `H[2, 2] = 0` (the source origin maps to infinity) H is scaled to unit
     Frobenius norm instead; a zero matrix stays zero.
     """
-    H = jnp.asarray(H)
-    check_shape("H", H, (3, 3))
+    H = as_shaped("H", H, (3, 3))
     return _normalized(_rows(H.astype(float_dtype(H))))
 
 
 def _check_quad(name, quad):
-    quad = jnp.asarray(quad)
-    check_shape(name, quad, (4, 2))
+    quad = as_shaped(name, quad, (4, 2))
     return quad.astype(float_dtype(quad))
 
 
@@ -171,8 +169,7 @@ def invert_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
     whenever det(H) < 0. The result is scaled by a positive factor so that
     its [2, 2] entry is ±1. A singular H (det = 0) gives the zero matrix.
     """
-    H = jnp.asarray(H)
-    check_shape("H", H, (3, 3))
+    H = as_shaped("H", H, (3, 3))
     float_dtype(H)
     # Only the sign of det survives the positive normalization.
     return _normalized(_oriented_adjugate(_rows(H)))
@@ -220,10 +217,8 @@ def apply_homography(
     gradients, but they do not describe a point in front. Pass
     `return_valid=True` to get the mask `w > 0` as a second output.
     """
-    H = jnp.asarray(H)
-    points = jnp.asarray(points)
-    check_shape("H", H, (3, 3))
-    check_shape("points", points, (2,), leading=True)
+    H = as_shaped("H", H, (3, 3))
+    points = as_shaped("points", points, (2,), leading=True)
     dtype = float_dtype(H, points)
     H, points = H.astype(dtype), points.astype(dtype)
     u, v = points[..., 0], points[..., 1]
@@ -246,17 +241,14 @@ def orient_homography(
     (weighted) majority of `points` map with w > 0 — for points that are
     all in front of either H or −H, that is all of them.
     """
-    H = jnp.asarray(H)
-    points = jnp.asarray(points)
-    check_shape("H", H, (3, 3))
-    check_shape("points", points, (None, 2))
+    H = as_shaped("H", H, (3, 3))
+    points = as_shaped("points", points, (None, 2))
     arrays = (H, points) if weights is None else (H, points, weights)
     H = H.astype(float_dtype(*arrays))
     w = H[2, 0] * points[:, 0] + H[2, 1] * points[:, 1] + H[2, 2]
     votes = jnp.sign(w)
     if weights is not None:
-        weights = jnp.asarray(weights)
-        check_shape("weights", weights, (points.shape[0],))
+        weights = as_shaped("weights", weights, (points.shape[0],))
         # Each point votes with its weight (sign(w · weight) would be a plain count).
         votes = votes * weights
     sign = jnp.where(jnp.sum(votes) < 0, -1.0, 1.0).astype(H.dtype)
@@ -355,10 +347,8 @@ def _weighted_null_vector_jvp(primals, tangents):
 
 def check_correspondences(src, dst) -> tuple[Array, Array]:
     """`src`, `dst` as `(N, 2)` arrays with N ≥ 4, or a trace-time error saying what came."""
-    src = jnp.asarray(src)
-    dst = jnp.asarray(dst)
-    check_shape("src", src, (None, 2))
-    check_shape("dst", dst, (src.shape[0], 2))
+    src = as_shaped("src", src, (None, 2))
+    dst = as_shaped("dst", dst, (src.shape[0], 2))
     if src.shape[0] < 4:
         raise ValueError(f"a homography needs N >= 4 correspondences, got N = {src.shape[0]}.")
     return src, dst
@@ -429,10 +419,8 @@ def homography_jacobian(
     With (x, y) = (X/w, Y/w): `J = (A − x ⊗ (h₂₀, h₂₁)) / w`, A the upper-left 2×2 of H.
     Zero where w = 0.
     """
-    H = jnp.asarray(H)
-    points = jnp.asarray(points)
-    check_shape("H", H, (3, 3))
-    check_shape("points", points, (2,), leading=True)
+    H = as_shaped("H", H, (3, 3))
+    points = as_shaped("points", points, (2,), leading=True)
     dtype = float_dtype(H, points)
     H, points = H.astype(dtype), points.astype(dtype)
 

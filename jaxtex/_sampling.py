@@ -17,7 +17,7 @@ from jax import lax
 from jax.custom_derivatives import SymbolicZero
 from jaxtyping import Array, ArrayLike, Bool, Float
 
-from ._checks import check_option, check_shape, float_dtype
+from ._checks import as_shaped, check_option, float_dtype
 from ._coords import uv_to_pixel
 
 # Keys' cubic convolution parameter. a = −½ is Catmull-Rom, the only Keys
@@ -305,8 +305,7 @@ def remap(
     **Returns:** `(..., C)`, differentiable in `image` and `source_xy`.
     """
     image = check_image("image", image)
-    source_xy = jnp.asarray(source_xy)
-    check_shape("source_xy", source_xy, (2,), leading=True)
+    source_xy = as_shaped("source_xy", source_xy, (2,), leading=True)
     check_filter_and_wrap(filter, wrap)
     dtype = float_dtype(image, source_xy)
     image, source_xy = image.astype(dtype), source_xy.astype(dtype)
@@ -331,6 +330,5 @@ def sample(
     `"clamp"` (GL's CLAMP_TO_EDGE).
     """
     texture = check_image("texture", texture)
-    uv = jnp.asarray(uv)
-    check_shape("uv", uv, (2,), leading=True)
+    uv = as_shaped("uv", uv, (2,), leading=True)
     return remap(texture, uv_to_pixel(uv, texture.shape[:2]), filter=filter, wrap=wrap, border=border)

@@ -36,7 +36,7 @@ import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._camera import PinholeCamera
-from ._checks import check_option, check_shape, float_dtype
+from ._checks import as_shaped, check_option, check_shape, float_dtype
 from ._fit import ROBUST_LOSSES, _polish, _rcond, _report, _result_code, _solver
 from ._numerics import safe_divide, safe_sqrt
 from ._projective import homography_from_points
@@ -123,8 +123,7 @@ def _check_points(name, points, pixels, weights, *, dim, minimum, why):
     if n < minimum:
         raise ValueError(f"`{name}` must have at least {minimum} points ({why}), got {n}.")
     if weights is not None:
-        weights = jnp.asarray(weights)
-        check_shape("weights", weights, (n,))
+        weights = as_shaped("weights", weights, (n,))
     return points, pixels, weights
 
 
@@ -424,8 +423,7 @@ def fit_camera_pose(
     dtype = float_dtype(*arrays)
     intrinsics = (camera.focal, camera.principal)
     if init is not None:
-        init = jnp.asarray(init)
-        check_shape("init", init, (3, 4))
+        init = as_shaped("init", init, (3, 4))
     points, pixels, weights, (focal, principal), init, finite = _prepare(
         points, pixels, weights, intrinsics, init, dtype, fn
     )

@@ -19,7 +19,7 @@ with unit normal N:
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
 
-from ._checks import check_option, check_shape
+from ._checks import as_shaped, check_option
 from ._envmap import reflect
 from ._numerics import safe_normalize
 from ._surfaces import AbstractSurface
@@ -54,9 +54,8 @@ def o_map(
     and uv is that of the surface-normal foot (finite).
     """
     check_option("method", method, O_MAPS)
-    point, normal = jnp.asarray(point), safe_normalize(normal)
-    check_shape("point", point, (3,))
-    check_shape("normal", normal, (3,))
+    point = as_shaped("point", point, (3,))
+    normal = safe_normalize(as_shaped("normal", normal, (3,)))
     if method == "surface_normal":
         return surface.uv(point), jnp.ones((), bool)
     if method == "reflection":

@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import check_option, check_shape, float_dtype
+from ._checks import as_shaped, check_option, float_dtype
 from ._numerics import safe_divide
 from ._coords import pixel_to_uv
 from ._mipmap import MipMap, build_mipmap, check_mip_options, sample_mipmap
@@ -124,8 +124,7 @@ def warp_backward(
     **Returns:** the warped `(height, width, C)` image, and the mask if asked.
     """
     image = check_image("image", image)
-    H = jnp.asarray(H)
-    check_shape("H", H, (3, 3))
+    H = as_shaped("H", H, (3, 3))
     check_mip_options(filter, wrap, measure, axes, max_anisotropy)
     out_shape = _check_out_shape(out_shape)
     if not (isinstance(supersample, int) and supersample >= 1):
@@ -250,8 +249,7 @@ def warp_forward(
     `(height, width)` — zero in the holes, so they are visible.
     """
     image = check_image("image", image)
-    H = jnp.asarray(H)
-    check_shape("H", H, (3, 3))
+    H = as_shaped("H", H, (3, 3))
     check_option("splat", splat, _SPLATS)
     out_shape = _check_out_shape(out_shape)
     dtype = float_dtype(image, H)
