@@ -422,3 +422,32 @@ def test_repeat_is_periodic_and_mirror_is_symmetric(filter, uv, k):
     mirror = functools.partial(sample, TEX, filter=filter, wrap="mirror")
     np.testing.assert_allclose(mirror(uv + 2 * shift), mirror(uv), rtol=0, atol=1e-12)
     np.testing.assert_allclose(mirror(-uv), mirror(uv), rtol=0, atol=1e-12)
+
+
+# Texel-centre lines (integer pixel coordinates, where floor(x) switches) of the
+# image and its first wrapped copies, each nudged by a few ulps of the dtype.
+_LINES = st.tuples(
+    arrays(np.int64, (N, 2), elements=st.integers(-WIDTH, 2 * WIDTH)),
+    arrays(np.int64, (N, 2), elements=st.integers(-8, 8)),
+)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("wrap", WRAPS)
+@given(lines=_LINES)
+def test_bilinear_is_continuous_across_texel_lines(wrap, dtype, lines):
+    # Regression: a tap's index and its weight are computed from the same
+    # coordinate, but XLA:CPU may compile two copies of one expression with
+    # different fused multiply-adds, and a coordinate a rounding away from an
+    # integer then took the index of one side and the weight of the other:
+    # a whole texel off (`weighted` explains). Bilinear is continuous, so near
+    # a line the result must stay within rounding of the exact value there.
+    centre, nudge = lines
+    xy = (centre + nudge * np.finfo(dtype).eps * np.maximum(np.abs(centre), 1)).astype(dtype)
+    uv = ((xy.astype(np.float64) + 0.5) / [WIDTH, HEIGHT]).astype(dtype)
+    out = sample(TEX.astype(dtype), uv, filter="bilinear", wrap=wrap, border=BORDER.astype(dtype))
+    expected = reference_remap(TEX, centre.astype(np.float64), "bilinear", wrap, BORDER)
+    # |∂value/∂x| ≤ 2·max|texel| ≈ 6 here; the coordinates are within 8 ulps
+    # of the line plus the rounding of uv and of u·W − ½.
+    atol = 200 * np.finfo(dtype).eps * 3 * WIDTH
+    np.testing.assert_allclose(out, expected, rtol=0, atol=atol)
