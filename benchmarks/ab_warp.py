@@ -37,7 +37,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _export(rev: str, into: Path) -> None:
     """`jaxtex/` at `rev`, as the package `jaxtex_at_rev` under `into`."""
-    archive = subprocess.run(["git", "archive", rev, "jaxtex"], cwd=ROOT, capture_output=True, check=True).stdout
+    archive = subprocess.run(
+        ["git", "archive", rev, "jaxtex"], cwd=ROOT, capture_output=True, check=True
+    ).stdout
     with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
         tar.extractall(into, filter="data")
     (into / "jaxtex").rename(into / "jaxtex_at_rev")
@@ -77,7 +79,7 @@ def main() -> None:
         cpu = {(v, c): [] for v in versions for c in versions[v]}
         wall = {key: [] for key in cpu}
         for _ in range(args.rounds):
-            for (v, c) in cpu:
+            for v, c in cpu:
                 f = versions[v][c]
                 t, p = time.perf_counter(), time.process_time()
                 jax.block_until_ready(f(image, H))
@@ -85,8 +87,12 @@ def main() -> None:
                 cpu[(v, c)].append(time.process_time() - p)
     old, new = versions
     ms = {key: (1e3 * statistics.median(cpu[key]), 1e3 * statistics.median(wall[key])) for key in cpu}
-    print(f"{args.rounds} interleaved rounds, medians; load average at end {', '.join(f'{x:.1f}' for x in os.getloadavg())}\n")
-    print(f"| case | CPU ms, {old} | CPU ms, {new} | new/old (CPU) | wall ms, {old} | wall ms, {new} | new/old (wall) |")
+    print(
+        f"{args.rounds} interleaved rounds, medians; load average at end {', '.join(f'{x:.1f}' for x in os.getloadavg())}\n"
+    )
+    print(
+        f"| case | CPU ms, {old} | CPU ms, {new} | new/old (CPU) | wall ms, {old} | wall ms, {new} | new/old (wall) |"
+    )
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for c in versions[old]:
         (co, wo), (cn, wn) = ms[(old, c)], ms[(new, c)]

@@ -42,8 +42,12 @@ from test_bench_warp import SIZE, _homography  # benchmarks/ is on sys.path when
 
 def rows(buffer, index):
     """buffer[index] for a (N, C) buffer: one gather of whole rows (as `jaxtex._sampling.take_rows`)."""
-    dims = lax.GatherDimensionNumbers(offset_dims=(index.ndim,), collapsed_slice_dims=(0,), start_index_map=(0,))
-    return lax.gather(buffer, index[..., None], dims, (1, buffer.shape[1]), mode=lax.GatherScatterMode.PROMISE_IN_BOUNDS)
+    dims = lax.GatherDimensionNumbers(
+        offset_dims=(index.ndim,), collapsed_slice_dims=(0,), start_index_map=(0,)
+    )
+    return lax.gather(
+        buffer, index[..., None], dims, (1, buffer.shape[1]), mode=lax.GatherScatterMode.PROMISE_IN_BOUNDS
+    )
 
 
 def scalars(buffer, index):
@@ -106,11 +110,16 @@ def _mip_cases():
     return {
         "bilinear `sample`, static size": (lambda uv: jaxtex.sample(texture, uv, wrap="clamp"), (uv,)),
         "bilinear at a per-point level (0–3)": (
-            lambda uv, level: _mipmap._bilinear_at(mipmap, level, uv, "clamp", border), (uv, level)
+            lambda uv, level: _mipmap._bilinear_at(mipmap, level, uv, "clamp", border),
+            (uv, level),
         ),
-        "trilinear from a given λ": (lambda uv, lam: _mipmap._trilinear(mipmap, lam, uv, "clamp", border), (uv, lam)),
+        "trilinear from a given λ": (
+            lambda uv, lam: _mipmap._trilinear(mipmap, lam, uv, "clamp", border),
+            (uv, lam),
+        ),
         "trilinear `sample_mipmap` from a given J": (
-            lambda uv, J: jaxtex.sample_mipmap(mipmap, uv, J, filter="trilinear", wrap="clamp"), (uv, J)
+            lambda uv, J: jaxtex.sample_mipmap(mipmap, uv, J, filter="trilinear", wrap="clamp"),
+            (uv, J),
         ),
         "λ alone from J": (lam_of, (J,)),
     }
@@ -127,15 +136,25 @@ def main(rounds=20):
     G = jaxtex.invert_homography(H_j)
     buffers = {c: jnp.asarray(rng.random((n, c), dtype=np.float32)) for c in (1, 3, 4)}
     cases = {
-        "element-wise pass, no gather (1024²)": (lambda b, i: b[:, 0].reshape(SIZE, SIZE) + i, (buffers[1], index)),
+        "element-wise pass, no gather (1024²)": (
+            lambda b, i: b[:, 0].reshape(SIZE, SIZE) + i,
+            (buffers[1], index),
+        ),
         "gather: 1 scalar per point": (lambda b, i: scalars(b.reshape(-1), i), (buffers[1], index)),
         "gather: 1 row of C = 1 per point": (rows, (buffers[1], index)),
         "gather: 1 row of C = 3 per point": (rows, (buffers[3], index)),
         "gather: 1 row of C = 4 per point": (rows, (buffers[4], index)),
         "minimal bilinear warp 1024²×3 (4 row gathers)": (minimal_warp, (image_j, G)),
-        "jaxtex warp_backward 1024²×3": (lambda im, h: jaxtex.warp_backward(im, h, (SIZE, SIZE)), (image_j, H_j)),
+        "jaxtex warp_backward 1024²×3": (
+            lambda im, h: jaxtex.warp_backward(im, h, (SIZE, SIZE)),
+            (image_j, H_j),
+        ),
     }
-    opencv = {"OpenCV warpPerspective 1024²×3": lambda: cv2.warpPerspective(image, H, (SIZE, SIZE), flags=cv2.INTER_LINEAR)}
+    opencv = {
+        "OpenCV warpPerspective 1024²×3": lambda: cv2.warpPerspective(
+            image, H, (SIZE, SIZE), flags=cv2.INTER_LINEAR
+        )
+    }
     print(f"{rounds} interleaved rounds, CPU time (both cores), medians\n")
     print("\n".join(_timed_table(cases, opencv, rounds)))
     print("\nThe parts of a trilinear lookup, 98,304 random uv:\n")

@@ -30,7 +30,9 @@ def _run(*args: str) -> str:
     """stdout of `python ARGS` in benchmarks/, or exit with its stderr."""
     done = subprocess.run([sys.executable, *args], cwd=HERE, capture_output=True, text=True)
     if done.returncode != 0:
-        sys.exit(f"`python {' '.join(args)}` failed ({done.returncode}):\n{done.stdout[-3000:]}{done.stderr[-3000:]}")
+        sys.exit(
+            f"`python {' '.join(args)}` failed ({done.returncode}):\n{done.stdout[-3000:]}{done.stderr[-3000:]}"
+        )
     return done.stdout
 
 
@@ -40,7 +42,16 @@ def main() -> None:
     quick = parser.parse_args().quick
     with tempfile.TemporaryDirectory() as tmp:
         json_path = str(Path(tmp) / "bench.json")
-        _run("-m", "pytest", *SPEED, "--benchmark-only", f"--benchmark-json={json_path}", "-q", "-p", "no:cacheprovider")
+        _run(
+            "-m",
+            "pytest",
+            *SPEED,
+            "--benchmark-only",
+            f"--benchmark-json={json_path}",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+        )
         print("## Speed against the peers\n")
         print(_run("report.py", json_path))
     print("## Compile time: first call of the public functions\n")

@@ -25,6 +25,7 @@ from helpers import (
 )
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from skimage.transform import downscale_local_mean
 
 import jaxtex
@@ -976,3 +977,39 @@ def test_a_user_pyramid_with_sides_of_its_own_is_looked_up_at_its_own_sizes():
         rtol=0,
         atol=1e-12,
     )
+
+
+# Texel-centre lines of level 1 (6×8) or level 2 (3×4), where that level's
+# floor(x) switches, each nudged by a few ulps of the dtype; level `k`'s pixel
+# x is u·W_k − ½.
+_LEVEL_LINES = st.tuples(
+    st.sampled_from([1, 2]),
+    arrays(np.int64, (P, 2), elements=st.integers(-2, 9)),
+    arrays(np.int64, (P, 2), elements=st.integers(-8, 8)),
+)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("wrap", ["clamp", "repeat", "mirror", "border"])
+@given(lines=_LEVEL_LINES)
+@settings(max_examples=30, deadline=None)
+def test_trilinear_is_continuous_across_texel_lines_of_its_levels(wrap, dtype, lines):
+    # The MIP counterpart of test_sampling's continuity test: each level's tap
+    # index and weight come from one coordinate, and must agree even when it
+    # is a rounding away from a texel line (XLA:CPU may compile two copies of
+    # one expression with different fused multiply-adds). λ = 1.5: levels 1
+    # and 2 blended; the oracle is both levels' bilinear at the exact line.
+    k, centre, nudge = lines
+    height, width = LEVEL_SHAPES[k]
+    eps = np.finfo(dtype).eps
+    xy = centre + nudge * eps * np.maximum(np.abs(centre), 1)
+    uv = (xy + 0.5) / [width, height]
+    J = uv_jacobian_of(2**1.5 * np.eye(2))
+    mipmap = jax.tree_util.tree_map(lambda b: b.astype(dtype), MIPMAP)
+    trilinear = sample_with("trilinear", wrap=wrap)
+    out = np.asarray(trilinear(mipmap, jnp.asarray(uv, dtype), batch(J[None]).astype(dtype)))
+    t = float(jaxtex.mip_level(J, SHAPE)) - 1
+    exact = (centre + 0.5) / [width, height]
+    expected = (1 - t) * bilinear_on_level(1, exact, wrap=wrap) + t * bilinear_on_level(2, exact, wrap=wrap)
+    # The texture is in [0.2, 0.9]: a texel off would be off by up to 0.7.
+    np.testing.assert_allclose(out, expected, rtol=0, atol=2000 * eps)
