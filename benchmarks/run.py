@@ -10,9 +10,10 @@ In order, each in its own process so that one cannot disturb the next:
 3. `memory.py`: peak memory of the 1024² bilinear warp and of 4096² trilinear
    and EWA warps (EWA takes about half a minute; `--quick` leaves the 4096²
    rows out).
-The machine's description is in the tables' header. On a machine with a GPU
-the same command runs unchanged: JAX picks the accelerator, the peers stay on
-the CPU, and the header records the device.
+The machine's description is in the tables' header, JAX's device included.
+Nothing here is CPU-specific: on a machine with a GPU, JAX picks the
+accelerator and the peers stay on the CPU (not yet run on one: no GPU was
+lent to the session that wrote this).
 """
 
 import argparse
