@@ -275,8 +275,8 @@ def remap_with_coverage(
     )
     # A no-op on values. In reverse mode its transpose stands on the cotangent
     # of `value`, and that changes how XLA:CPU fuses the backward pass: measured
-    # on the 1024² warp, ∂/∂image takes about 15 % and ∂/∂H about 10 % less CPU
-    # time with it, the forward pass the same (benchmarks/RESULTS.md).
+    # on the 1024² warp, ∂/∂image takes about 16 % less CPU time with it; the
+    # forward pass, ∂/∂H and ∂/∂(image, H) are unchanged (benchmarks/RESULTS.md).
     return lax.optimization_barrier(value), coverage
 
 
