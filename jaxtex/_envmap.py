@@ -39,7 +39,7 @@ from ._coords import uv_to_pixel
 from ._footprint import mip_level
 from ._mipmap import MIP_FILTERS, MipMap, build_mipmap, sample_mipmap
 from ._numerics import safe_arctan2, safe_divide, safe_norm, safe_normalize
-from ._sampling import FILTERS, check_image, interpolate, sample
+from ._sampling import FILTERS, check_image, interpolate, sample, take_rows, weighted
 
 TWO_PI = 2 * math.pi
 
@@ -203,10 +203,11 @@ def _latlong_level0(image, uv, filter):
     """
     height, width, channels = image.shape
     xy = uv_to_pixel(uv, (height, width))
+    rows = image.reshape(height * width, channels)
 
     def fetch(iy, ix):
         row = jnp.where(iy >= height, 2 * height - 1 - iy, iy)
-        return image.at[row, ix].get(mode="promise_in_bounds")
+        return take_rows(rows, row * width + ix)
 
     valid = jnp.ones(xy.shape[:-1], bool)
     border = jnp.zeros((channels,), image.dtype)
@@ -522,9 +523,10 @@ def sample_cube(
     direction, valid = _finite_directions(direction)
     face_uv = _in_env(_cube_face_uv_one, world_from_env)
     size = faces.shape[1]
+    face_rows = faces.reshape(6 * size * size, faces.shape[-1])
 
     def fetch0(face, iy, ix):
-        return faces.at[face, iy, ix].get(mode="promise_in_bounds")
+        return take_rows(face_rows, (face * size + iy) * size + ix)
 
     if filter != "trilinear":
         lookup = _cube_nearest if filter == "nearest" else _cube_bilinear
@@ -539,6 +541,8 @@ def sample_cube(
     # The pyramid of every face at once; all faces share the levels' shapes.
     template = jax.eval_shape(build_mipmap, faces[0])
     buffers = jax.vmap(lambda face: build_mipmap(face).buffer)(faces)  # (6, texels, C)
+    texels = buffers.shape[1]
+    buffer_rows = buffers.reshape(6 * texels, buffers.shape[-1])
     sizes = jnp.asarray([h for h, _ in template.shapes], jnp.int32)
     offsets = jnp.asarray(template.offsets, jnp.int32)
     num_levels = len(template.shapes)
@@ -548,7 +552,7 @@ def sample_cube(
         n, offset = sizes[level], offsets[level]
 
         def fetch(face, iy, ix):
-            return buffers.at[face, offset + iy * n + ix].get(mode="promise_in_bounds")
+            return take_rows(buffer_rows, face * texels + offset + iy * n + ix)
 
         return _cube_bilinear(fetch, n, face, uv)
 
@@ -562,7 +566,7 @@ def sample_cube(
         upper = jnp.minimum(lower + 1, num_levels - 1)
         a = at_level(lower, face, uv)
         b = at_level(upper, face, uv)
-        return a + t * (b - a)
+        return a + weighted(t, b - a)
 
     d_direction = jnp.where(valid[..., None, None], d_direction, 0)
     value = _over_directions(one_filtered, direction, d_direction)
