@@ -552,7 +552,8 @@ def sample_cube(
         n, offset = sizes[level], offsets[level]
 
         def fetch(face, iy, ix):
-            return take_rows(buffer_rows, face * texels + offset + iy * n + ix)
+            # Rows of n texels and their apron (see `MipMap`).
+            return take_rows(buffer_rows, face * texels + offset + iy * (n + 1) + ix)
 
         return _cube_bilinear(fetch, n, face, uv)
 

@@ -47,7 +47,7 @@ from ._footprint import (
     texel_jacobian,
 )
 from ._numerics import safe_divide, safe_sqrt
-from ._sampling import FILTERS, WRAPS, _reduce, check_image, interpolate, take_rows, weighted
+from ._sampling import FILTERS, WRAPS, _reduce, check_image, interpolate, take_pairs, take_rows, weighted
 
 MIP_FILTERS = ("nearest", "bilinear", "bicubic", "nearest_mipmap", "trilinear", "anisotropic", "ewa")
 ANISOTROPIC_AXES = ("columns", "singular")
@@ -59,9 +59,14 @@ EWA_ALPHA = 2.0
 class MipMap(eqx.Module):
     """A texture pyramid, level 0 the finest, packed in one buffer.
 
-    `buffer[offsets[l] + i * shapes[l][1] + j]` is texel (i, j) of level l.
-    Build one with `jaxtex.build_mipmap`, or from levels of your own with
-    `MipMap.from_levels`.
+    Each level is stored row by row, every row followed by one *apron*
+    texel, a copy of the row's first: `buffer[offsets[l] + i * (w + 1) + j]`
+    is texel (i, j) of level l for j < w = `shapes[l][1]`, and texel (i, 0)
+    for j = w. With the apron, a row's two bilinear taps are one contiguous
+    pair for every wrap (`repeat`'s seam pair (w − 1, 0) included), fetched
+    by one gather on one-channel pyramids (see `_Level.bilinear`). Build one
+    with `jaxtex.build_mipmap`, or from levels of your own with
+    `MipMap.from_levels`; both keep the apron equal to column 0.
     """
 
     buffer: Float[Array, "texels C"]
@@ -80,9 +85,8 @@ class MipMap(eqx.Module):
                 raise ValueError(f"levels[{k}] has {level.shape[2]} channels, expected {channels} like levels[0].")
         dtype = float_dtype(*levels)
         shapes = tuple((int(level.shape[0]), int(level.shape[1])) for level in levels)
-        offsets = tuple(int(o) for o in np.cumsum([0] + [h * w for h, w in shapes[:-1]]))
-        buffer = jnp.concatenate([level.astype(dtype).reshape(-1, channels) for level in levels])
-        return MipMap(buffer, shapes, offsets)
+        buffer = jnp.concatenate([_with_apron(level.astype(dtype)) for level in levels])
+        return MipMap(buffer, shapes, _offsets(shapes))
 
     def astype(self, dtype) -> "MipMap":
         """The same pyramid with its texels in `dtype`."""
@@ -98,8 +102,23 @@ class MipMap(eqx.Module):
 
     def level(self, k: int) -> Float[Array, "h w C"]:
         """Level `k` (static) as an `(h, w, C)` image."""
-        h, w = self.shapes[k]
-        return self.buffer[self.offsets[k] : self.offsets[k] + h * w].reshape(h, w, self.channels)
+        return _without_apron(self.buffer, self.shapes[k], self.offsets[k])
+
+
+def _offsets(shapes):
+    """Each level's first texel in the buffer: the levels before it, h (w + 1) texels each (the apron)."""
+    return tuple(int(o) for o in np.cumsum([0] + [h * (w + 1) for h, w in shapes[:-1]]))
+
+
+def _with_apron(level):
+    """An `(h, w, C)` level as the buffer's `(h (w + 1), C)` rows: each row and then its first texel."""
+    return jnp.concatenate([level, level[:, :1]], axis=1).reshape(-1, level.shape[2])
+
+
+def _without_apron(buffer, shape, offset):
+    """The `(h, w, C)` level at `offset` of a buffer, its aprons dropped."""
+    h, w = shape
+    return buffer[offset : offset + h * (w + 1)].reshape(h, w + 1, buffer.shape[1])[:, :w]
 
 
 def _area_weights(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -191,13 +210,12 @@ def _pyramid_in_place(texture, shapes, offsets):
     buffer once per level).
     """
     channels = texture.shape[2]
-    flat = texture.reshape(-1, channels)
-    total = offsets[-1] + shapes[-1][0] * shapes[-1][1]
+    flat = _with_apron(texture)
+    total = offsets[-1] + shapes[-1][0] * (shapes[-1][1] + 1)
     buffer = jnp.concatenate([flat, jnp.zeros((total - flat.shape[0], channels), flat.dtype)])
     for k in range(1, len(shapes)):
-        (h, w), start = shapes[k - 1], offsets[k - 1]
-        previous = buffer[start : start + h * w].reshape(h, w, channels)
-        level = _halve(_halve(previous, 0), 1).reshape(-1, channels)
+        previous = _without_apron(buffer, shapes[k - 1], offsets[k - 1])
+        level = _with_apron(_halve(_halve(previous, 0), 1))
         buffer = jax.lax.dynamic_update_slice(buffer, level, (offsets[k], 0))
     return buffer
 
@@ -239,7 +257,7 @@ class _Level(eqx.Module):
         height, width, offset, buffer = self.height, self.width, self.offset, self.mipmap.buffer
 
         def fetch(iy, ix):
-            return take_rows(buffer, offset + iy * width + ix)
+            return take_rows(buffer, offset + iy * (width + 1) + ix)
 
         x = uv[..., 0] * width - 0.5
         y = uv[..., 1] * height - 0.5
@@ -257,23 +275,17 @@ class _Level(eqx.Module):
         the same program with the gathers stubbed out ran in a fraction of
         the time), so every operation per tap counts. With u, v already
         within one period (`_Point.of`), the taps ⌊x⌋ and ⌊x⌋ + 1 of
-        x = u·w − ½ lie within one period of the level's texels, and one
-        compare fixes each index: no division by the per-point size
-        (`interpolate`'s general `_mod`), no coverage, no per-tap validity.
-        Same values, to rounding.
+        x = u·w − ½ lie within one period of the level's texels, and an
+        operation or two fixes each tap (`_tap_pair`, `_column_pair`): no division
+        by the per-point size (`interpolate`'s general `_mod`), no coverage,
+        no per-tap validity. Same values, to rounding.
         """
         height, width, buffer = self.height, self.width, self.mipmap.buffer
         x = point.u * width.astype(point.u.dtype) - 0.5
         y = point.v * height.astype(point.v.dtype) - 0.5
         x0, y0 = jnp.floor(x), jnp.floor(y)
         tx, ty = x - x0, y - y0
-        cols = _tap_pair(x0.astype(jnp.int32), width, wrap)
         rows = _tap_pair(y0.astype(jnp.int32), height, wrap)
-
-        def texel(row, col):
-            return take_rows(buffer, self.offset + row * width + col)
-
-        wx = [1 - tx, tx]
         wy = [1 - ty, ty]
         if wrap == "border":
             # `border` is `clamp` scaled by the part of the weight inside the
@@ -290,10 +302,21 @@ class _Level(eqx.Module):
 
             share = inside(point.u_border, width) * inside(point.v_border, height)
             wy = [w * share for w in wy]
-        value = sum(
-            weighted(w_row, weighted(wx[0], texel(row, cols[0])) + weighted(wx[1], texel(row, cols[1])))
-            for row, w_row in zip(rows, wy)
-        )
+        starts = [self.offset + row * (width + 1) for row in rows]
+        if buffer.shape[1] == 1:
+            # One channel: each row's two taps are one gather of a (2, 1)
+            # slice, half the gathers (trilinear on benchmarks/aa_cost.py's
+            # checkerboard: 0.71–0.80× the time of a gather per tap).
+            col, tx = _column_pair(x0.astype(jnp.int32), tx, width, wrap)
+            pairs = [take_pairs(buffer, start + col) for start in starts]
+            along_rows = [a + weighted(tx, b - a) for a, b in pairs]
+        else:
+            # With three channels, (2, 3) slices made XLA:CPU's gather loop
+            # dearer than a gather per tap (1.8× the trilinear warp's kernel time).
+            cols = _tap_pair(x0.astype(jnp.int32), width, wrap)
+            taps = [[take_rows(buffer, start + col) for col in cols] for start in starts]
+            along_rows = [weighted(1 - tx, a) + weighted(tx, b) for a, b in taps]
+        value = sum(weighted(w_row, along) for along, w_row in zip(along_rows, wy))
         if wrap == "border":
             value = value + weighted(1 - share, jnp.broadcast_to(border, value.shape))
         return value
@@ -345,7 +368,7 @@ def _fold(w):
 
 
 def _tap_pair(i, n, wrap):
-    """Indices in [0, n) of the taps i, i + 1 of a `_Point`'s coordinate.
+    """Indices in [0, n) of the taps i, i + 1 of a `_Point`'s coordinate (rows; columns of several channels).
 
     i is ⌊u·n − ½⌋ with u as `_Point` leaves it: in [−1, n − 1], so one
     operation brings each tap into the period (`repeat`) or onto the edge
@@ -358,6 +381,25 @@ def _tap_pair(i, n, wrap):
         # Only the first tap can fall below the period, only the second past it.
         return [jnp.where(i < 0, i + n, i), jnp.where(i + 1 >= n, i + 1 - n, i + 1)]
     return [jnp.maximum(i, 0), jnp.minimum(i + 1, n - 1)]
+
+
+def _column_pair(i, t, n, wrap):
+    """The first column s of a row's contiguous tap pair (s, s + 1) and the weight of s + 1.
+
+    Bilinear along the row is a + t'(b − a) of texels a, b at columns s and
+    s + 1, where column n is the row's apron, a copy of column 0 (`MipMap`).
+    For i = ⌊x⌋ in [−1, n − 1] (`_tap_pair`) and t = x − i: `repeat` moves
+    i = −1 to n − 1, whose pair (n − 1, apron) is the seam's; the weight is
+    t. The edge-clamped wraps keep the pair inside the row, s = i clipped to
+    [0, n − 2], and the weight t' = x − s clipped to [0, 1], which is 0 on
+    [−½, 0] (both taps column 0) and 1 on [n − 1, n − ½] (both n − 1): the
+    clamped taps' value and gradient. A one-texel row reads (0, apron), its
+    only texel twice, whatever the weight.
+    """
+    if wrap == "repeat":
+        return jnp.where(i < 0, i + n, i), t
+    s = jnp.maximum(jnp.minimum(i, n - 2), 0)
+    return s, jnp.clip(t + (i - s).astype(t.dtype), 0, 1)
 
 
 def _bilinear_at(mipmap, level, uv, wrap, border):
@@ -575,7 +617,7 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
             s = jnp.where(by_rows_, p, q[..., None]).astype(jnp.int32)
             t = jnp.where(by_rows_, q[..., None], p).astype(jnp.int32)
             inside = (s >= 0) & (s < width_) & (t >= 0) & (t < height_)
-            index = offset_ + fix(t, height_) * width_ + fix(s, width_)
+            index = offset_ + fix(t, height_) * (width_ + 1) + fix(s, width_)
             texel = take_rows(buffer, index)
             if wrap == "border":
                 texel = jnp.where(inside[..., None], texel, jnp.broadcast_to(border, texel.shape))
@@ -749,5 +791,16 @@ def lod_lookup(mipmap, point, lam, *, filter, wrap, border):
         # GL 4.6 §8.14.3: level ⌈λ + ½⌉ − 1, the nearest, ties to the finer
         # one (jnp.round's half-to-even would send 1.5 up and 2.5 down).
         level = _Level.at(mipmap, (jnp.ceil(lam + 0.5) - 1).astype(jnp.int32))
-        return level.bilinear(point, wrap=wrap, border=border)
+        if mipmap.channels > 1:
+            return level.bilinear(point, wrap=wrap, border=border)
+        # One channel: in a `lax.cond` that always runs the lookup (λ is
+        # clamped to ≥ 0), for its operands. Outside one, XLA:CPU fused λ's
+        # logarithm and the level's arithmetic into the texel-pair gathers,
+        # where they ran per gathered texel: on benchmarks/aa_cost.py's
+        # checkerboard the lookup cost 2.0–2.3× bilinear, in the cond
+        # 1.0–1.4×. With three channels, whose taps are gathered one by one,
+        # the cond cost 1.05–1.1×; trilinear, whose λ XLA materializes
+        # anyway, 1.5× in such a cond.
+        zero = jnp.zeros(point.u.shape + (mipmap.channels,), mipmap.buffer.dtype)
+        return _where_needed(~(lam < 0), lambda: level.bilinear(point, wrap=wrap, border=border), zero)
     return _trilinear_at(_trilinear_levels(mipmap, lam), point, wrap, border)

@@ -122,6 +122,17 @@ def take_rows(buffer: Float[Array, "N C"], index: Array) -> Float[Array, "*batch
     )
 
 
+def take_pairs(buffer: Float[Array, "N C"], index: Array) -> tuple[Float[Array, "*batch C"], ...]:
+    """`buffer[index]` and `buffer[index + 1]` for int32 indices, index + 1 in [0, N): one gather of (2, C) slices."""
+    dims = lax.GatherDimensionNumbers(
+        offset_dims=(index.ndim, index.ndim + 1), collapsed_slice_dims=(), start_index_map=(0,)
+    )
+    pair = lax.gather(
+        buffer, index[..., None], dims, (2, buffer.shape[1]), mode=lax.GatherScatterMode.PROMISE_IN_BOUNDS
+    )
+    return pair[..., 0, :], pair[..., 1, :]
+
+
 @jax.custom_jvp
 def weighted(weight: Float[Array, "*batch"], values: Float[Array, "*batch C"]) -> Float[Array, "*batch C"]:
     """`weight[..., None] * values`: values scaled by one weight per point.

@@ -45,6 +45,9 @@ ALL_VARIANTS = [(f, "columns") for f in LEVEL0] + MIP_VARIANTS
 _rng = np.random.default_rng(7)
 TEXTURE = jnp.asarray(_rng.uniform(0.2, 0.9, size=SHAPE + (2,)))
 MIPMAP = jaxtex.build_mipmap(TEXTURE)
+# One channel: the MIP filters fetch each row's two taps by one gather of a
+# texel pair (`_Level.bilinear`), a path of its own to test at every edge.
+MIPMAP_1 = jaxtex.build_mipmap(TEXTURE[..., :1])
 WEIGHTS = jnp.asarray(_rng.normal(size=(P, 2)))  # a generic linear functional of a lookup
 UV = jnp.asarray(_rng.uniform(0.25, 0.75, size=(P, 2)))
 
@@ -213,6 +216,22 @@ def test_from_levels_packs_what_it_is_given():
     np.testing.assert_array_equal(repacked.buffer, MIPMAP.buffer)
 
 
+@pytest.mark.parametrize("mipmap", [MIPMAP, MIPMAP_1, USER_MIPMAP], ids=["built", "one-channel", "user"])
+def test_every_row_is_followed_by_its_apron(mipmap):
+    # The layout `MipMap` documents: each level row by row, each row then a
+    # copy of its first texel (the pair (w − 1, 0) of `repeat`'s seam), both
+    # writers of build_mipmap (one channel, several) and from_levels.
+    buffer = np.asarray(mipmap.buffer)
+    end = 0
+    for k, ((h, w), offset) in enumerate(zip(mipmap.shapes, mipmap.offsets)):
+        assert offset == end
+        rows = buffer[offset : offset + h * (w + 1)].reshape(h, w + 1, -1)
+        np.testing.assert_array_equal(rows[:, :w], mipmap.level(k))
+        np.testing.assert_array_equal(rows[:, w], rows[:, 0])
+        end = offset + h * (w + 1)
+    assert buffer.shape[0] == end
+
+
 def test_user_pyramid_is_honoured_by_every_mip_filter():
     # λ = k + 0.3 (minor axis = major axis = 2^(k+0.3) texels): trilinear and
     # EWA blend levels k and k+1 by 0.3, nearest_mipmap picks round(λ) = k,
@@ -297,17 +316,23 @@ EDGE_UV = np.concatenate(
 )
 
 
+@pytest.mark.parametrize("channels", [2, 1])
 @pytest.mark.parametrize("wrap", ["clamp", "border", "repeat", "mirror"])
-def test_each_level_is_that_levels_bilinear_at_every_wrap_edge(wrap):
+def test_each_level_is_that_levels_bilinear_at_every_wrap_edge(wrap, channels):
     # The MIP filters' own per-level bilinear (wrapping in uv once per point,
-    # one compare per tap) against `jaxtex.sample` on the level itself, on
-    # every level down to the 1×2 and 1×1 ones.
+    # one compare per tap; one gather per texel pair with one channel) against
+    # `jaxtex.sample` on the level itself, on every level down to the 1×2 and
+    # 1×1 ones.
+    mipmap = MIPMAP if channels == 2 else MIPMAP_1
     for k in range(len(LEVEL_SHAPES)):
         J = texel_footprint_of_level(k)[None]
-        expected = bilinear_on_level(k, EDGE_UV, wrap=wrap, border=0.25)
+        expected = bilinear_on_level(k, EDGE_UV, mipmap=mipmap, wrap=wrap, border=0.25)
         for filter in ("trilinear", "nearest_mipmap"):
             got = np.concatenate(
-                [lookup(filter, EDGE_UV[i : i + P], J, wrap=wrap, border=0.25) for i in range(0, len(EDGE_UV), P)]
+                [
+                    lookup(filter, EDGE_UV[i : i + P], J, mipmap=mipmap, wrap=wrap, border=0.25)
+                    for i in range(0, len(EDGE_UV), P)
+                ]
             )
             np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12, err_msg=f"{filter}, level {k}")
 
@@ -678,6 +703,15 @@ def test_gradients_match_finite_differences(variant):
     assert_grads_match_fd(f, TEXTURE, UV, SMOOTH, grad=grad, directions=4)
 
 
+@pytest.mark.parametrize("filter", ["nearest_mipmap", "trilinear"])
+def test_gradients_of_one_channel_texel_pairs_match_finite_differences(filter):
+    # The one-channel path (a gather per texel pair, its transpose a scatter
+    # of pairs, the clamped weight of `_column_pair`). The functional's
+    # weights broadcast over the one channel.
+    f, grad = functional_of(filter, "columns"), gradient_of(filter, "columns")
+    assert_grads_match_fd(f, TEXTURE[..., :1], UV, SMOOTH, grad=grad, directions=4)
+
+
 def tilted_plane():
     """`src_from_dst` of a plane seen at 89.9° from its normal (nearly edge-on) by a pinhole camera.
 
@@ -1040,24 +1074,25 @@ def near_texel_lines(lines):
     def decorate(test):
         test = given(lines=lines)(settings(max_examples=30, deadline=None)(test))
         test = pytest.mark.parametrize("wrap", ["clamp", "repeat", "mirror", "border"])(test)
+        test = pytest.mark.parametrize("channels", [2, 1])(test)
         return pytest.mark.parametrize("dtype", [np.float32, np.float64])(test)
 
     return decorate
 
 
-def lookup_nudged(filter, wrap, dtype, centre, nudge, level_shape, J):
+def lookup_nudged(filter, wrap, dtype, mipmap, centre, nudge, level_shape, J):
     """`filter` in `dtype` at pixels `centre` of a `level_shape` level, nudged by `nudge` ulps; and eps."""
     height, width = level_shape
     eps = np.finfo(dtype).eps
     xy = centre + nudge * eps * np.maximum(np.abs(centre), 1)
     uv = (xy + 0.5) / [width, height]
     lookup_in = sample_with(filter, wrap=wrap)
-    out = lookup_in(MIPMAP.astype(dtype), jnp.asarray(uv, dtype), batch(J[None]).astype(dtype))
+    out = lookup_in(mipmap.astype(dtype), jnp.asarray(uv, dtype), batch(J[None]).astype(dtype))
     return np.asarray(out), eps
 
 
 @near_texel_lines(_LEVEL_LINES)
-def test_trilinear_is_continuous_across_texel_lines_of_its_levels(wrap, dtype, lines):
+def test_trilinear_is_continuous_across_texel_lines_of_its_levels(wrap, channels, dtype, lines):
     # The MIP counterpart of test_sampling's continuity test: each level's tap
     # index and weight come from one coordinate, and must agree even when it
     # is a rounding away from a texel line (XLA:CPU may compile two copies of
@@ -1065,11 +1100,13 @@ def test_trilinear_is_continuous_across_texel_lines_of_its_levels(wrap, dtype, l
     # and 2 blended; the oracle is both levels' bilinear at the exact line.
     k, centre, nudge = lines
     height, width = LEVEL_SHAPES[k]
+    mipmap = MIPMAP if channels == 2 else MIPMAP_1
     J = uv_jacobian_of(2**1.5 * np.eye(2))
-    out, eps = lookup_nudged("trilinear", wrap, dtype, centre, nudge, LEVEL_SHAPES[k], J)
+    out, eps = lookup_nudged("trilinear", wrap, dtype, mipmap, centre, nudge, LEVEL_SHAPES[k], J)
     t = float(jaxtex.mip_level(J, SHAPE)) - 1
     exact = (centre + 0.5) / [width, height]
-    expected = (1 - t) * bilinear_on_level(1, exact, wrap=wrap) + t * bilinear_on_level(2, exact, wrap=wrap)
+    expected = [bilinear_on_level(level, exact, mipmap=mipmap, wrap=wrap) for level in (1, 2)]
+    expected = (1 - t) * expected[0] + t * expected[1]
     # The texture is in [0.2, 0.9]: a texel off would be off by up to 0.7.
     np.testing.assert_allclose(out, expected, rtol=0, atol=2000 * eps)
 
@@ -1085,15 +1122,16 @@ _PROBE_LINES = st.tuples(
 
 
 @near_texel_lines(_PROBE_LINES)
-def test_anisotropic_probes_are_continuous_across_texel_lines(wrap, dtype, lines):
+def test_anisotropic_probes_are_continuous_across_texel_lines(wrap, channels, dtype, lines):
     # As test_trilinear_is_continuous_across_texel_lines_of_its_levels, for
     # the probes: each probe's coordinate comes from uv plus its offset along
     # the axis, and its tap index and weight must agree at a rounding from a
     # line. The oracle: the mean of level 0's bilinear at the exact probes.
     line, nudge = lines
     centre = line + np.array([0.5, 0.0])
+    mipmap = MIPMAP if channels == 2 else MIPMAP_1
     J = uv_jacobian_of(np.diag([4.0, 1.0]))
-    out, eps = lookup_nudged("anisotropic", wrap, dtype, centre, nudge, SHAPE, J)
+    out, eps = lookup_nudged("anisotropic", wrap, dtype, mipmap, centre, nudge, SHAPE, J)
     probes = [(centre + [offset, 0.0] + 0.5) / [WIDTH, HEIGHT] for offset in (-1.5, -0.5, 0.5, 1.5)]
-    expected = np.mean([bilinear_on_level(0, probe, wrap=wrap) for probe in probes], axis=0)
+    expected = np.mean([bilinear_on_level(0, probe, mipmap=mipmap, wrap=wrap) for probe in probes], axis=0)
     np.testing.assert_allclose(out, expected, rtol=0, atol=2000 * eps)
