@@ -123,7 +123,7 @@ def take_rows(buffer: Float[Array, "N C"], index: Array) -> Float[Array, "*batch
 
 
 def take_pairs(buffer: Float[Array, "N C"], index: Array) -> tuple[Float[Array, "*batch C"], ...]:
-    """`buffer[index]` and `buffer[index + 1]` for int32 indices, index + 1 in [0, N): one gather of (2, C) slices."""
+    """`buffer[index]` and `buffer[index + 1]`, index + 1 in [0, N): one gather of (2, C) slices."""
     dims = lax.GatherDimensionNumbers(
         offset_dims=(index.ndim, index.ndim + 1), collapsed_slice_dims=(), start_index_map=(0,)
     )
