@@ -553,7 +553,7 @@ def sample_cube(
 
         def fetch(face, iy, ix):
             # Rows of n texels and their apron (see `MipMap`).
-            return take_rows(buffer_rows, face * texels + offset + iy * (n + 1) + ix)
+            return take_rows(buffer_rows, face * texels + offset + iy * (n + template.apron) + ix)
 
         return _cube_bilinear(fetch, n, face, uv)
 

@@ -59,12 +59,15 @@ EWA_ALPHA = 2.0
 class MipMap(eqx.Module):
     """A texture pyramid, level 0 the finest, packed in one buffer.
 
-    Each level is stored row by row, every row followed by one *apron*
-    texel, a copy of the row's first: `buffer[offsets[l] + i * (w + 1) + j]`
-    is texel (i, j) of level l for j < w = `shapes[l][1]`, and texel (i, 0)
-    for j = w. With the apron, a row's two bilinear taps are one contiguous
-    pair for every wrap (`repeat`'s seam pair (w − 1, 0) included), fetched
-    by one gather on one-channel pyramids (see `_Level.bilinear`). Build one
+    Each level is stored row by row. With one channel, every row is then
+    followed by one *apron* texel, a copy of its first: with w =
+    `shapes[l][1]` and a = `apron` (1 with one channel, else 0),
+    `buffer[offsets[l] + i * (w + a) + j]` is texel (i, j) of level l for
+    j < w, and texel (i, 0) for j = w. With the apron a row's two bilinear
+    taps are one contiguous pair for every wrap (`repeat`'s seam pair
+    (w − 1, 0) included), which one-channel lookups fetch by one gather
+    (`_Level.bilinear`). Several channels are gathered a tap at a time,
+    where the apron's longer rows only cost index arithmetic. Build one
     with `jaxtex.build_mipmap`, or from levels of your own with
     `MipMap.from_levels`; both keep the apron equal to column 0.
     """
@@ -86,7 +89,7 @@ class MipMap(eqx.Module):
         dtype = float_dtype(*levels)
         shapes = tuple((int(level.shape[0]), int(level.shape[1])) for level in levels)
         buffer = jnp.concatenate([_with_apron(level.astype(dtype)) for level in levels])
-        return MipMap(buffer, shapes, _offsets(shapes))
+        return MipMap(buffer, shapes, _offsets(shapes, _apron(channels)))
 
     def astype(self, dtype) -> "MipMap":
         """The same pyramid with its texels in `dtype`."""
@@ -100,25 +103,37 @@ class MipMap(eqx.Module):
     def channels(self) -> int:
         return self.buffer.shape[1]
 
+    @property
+    def apron(self) -> int:
+        """Texels stored after each row: 1 (a copy of its first) with one channel, else 0."""
+        return _apron(self.channels)
+
     def level(self, k: int) -> Float[Array, "h w C"]:
         """Level `k` (static) as an `(h, w, C)` image."""
         return _without_apron(self.buffer, self.shapes[k], self.offsets[k])
 
 
-def _offsets(shapes):
-    """Each level's first texel in the buffer: the levels before it, h (w + 1) texels each (the apron)."""
-    return tuple(int(o) for o in np.cumsum([0] + [h * (w + 1) for h, w in shapes[:-1]]))
+def _apron(channels):
+    return 1 if channels == 1 else 0
+
+
+def _offsets(shapes, apron):
+    """Each level's first texel in the buffer: the levels before it, h (w + apron) texels each."""
+    return tuple(int(o) for o in np.cumsum([0] + [h * (w + apron) for h, w in shapes[:-1]]))
 
 
 def _with_apron(level):
-    """An `(h, w, C)` level as the buffer's `(h (w + 1), C)` rows: each row and then its first texel."""
-    return jnp.concatenate([level, level[:, :1]], axis=1).reshape(-1, level.shape[2])
+    """An `(h, w, C)` level as the buffer's rows: each image row, then its apron (`MipMap`)."""
+    if _apron(level.shape[2]):
+        level = jnp.concatenate([level, level[:, :1]], axis=1)
+    return level.reshape(-1, level.shape[2])
 
 
 def _without_apron(buffer, shape, offset):
     """The `(h, w, C)` level at `offset` of a buffer, its aprons dropped."""
-    h, w = shape
-    return buffer[offset : offset + h * (w + 1)].reshape(h, w + 1, buffer.shape[1])[:, :w]
+    (h, w), channels = shape, buffer.shape[1]
+    row = w + _apron(channels)
+    return buffer[offset : offset + h * row].reshape(h, row, channels)[:, :w]
 
 
 def _area_weights(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -211,7 +226,7 @@ def _pyramid_in_place(texture, shapes, offsets):
     """
     channels = texture.shape[2]
     flat = _with_apron(texture)
-    total = offsets[-1] + shapes[-1][0] * (shapes[-1][1] + 1)
+    total = offsets[-1] + shapes[-1][0] * (shapes[-1][1] + _apron(channels))
     buffer = jnp.concatenate([flat, jnp.zeros((total - flat.shape[0], channels), flat.dtype)])
     for k in range(1, len(shapes)):
         previous = _without_apron(buffer, shapes[k - 1], offsets[k - 1])
@@ -252,12 +267,16 @@ class _Level(eqx.Module):
         offset = jnp.asarray(mipmap.offsets, jnp.int32)[index]
         return _Level(mipmap, side(0), side(1), offset)
 
+    def row_start(self, row):
+        """The buffer index of column 0 of a row (`MipMap`'s layout)."""
+        return self.offset + row * (self.width + 1 if self.mipmap.apron else self.width)
+
     def lookup(self, uv, *, filter, wrap, border):
         """`interpolate` with any filter of `FILTERS` on this level (level 0's `nearest`/`bicubic`)."""
         height, width, offset, buffer = self.height, self.width, self.offset, self.mipmap.buffer
 
         def fetch(iy, ix):
-            return take_rows(buffer, offset + iy * (width + 1) + ix)
+            return take_rows(buffer, self.row_start(iy) + ix)
 
         x = uv[..., 0] * width - 0.5
         y = uv[..., 1] * height - 0.5
@@ -302,7 +321,7 @@ class _Level(eqx.Module):
 
             share = inside(point.u_border, width) * inside(point.v_border, height)
             wy = [w * share for w in wy]
-        starts = [self.offset + row * (width + 1) for row in rows]
+        starts = [self.row_start(row) for row in rows]
         if buffer.shape[1] == 1:
             # One channel: each row's two taps are one gather of a (2, 1)
             # slice, half the gathers (trilinear on benchmarks/aa_cost.py's
@@ -384,7 +403,7 @@ def _tap_pair(i, n, wrap):
 
 
 def _column_pair(i, t, n, wrap):
-    """The first column s of a row's contiguous tap pair (s, s + 1) and the weight of s + 1.
+    """The first column s of a row's contiguous tap pair (s, s + 1) and the weight of s + 1 (one channel).
 
     Bilinear along the row is a + t'(b − a) of texels a, b at columns s and
     s + 1, where column n is the row's apron, a copy of column 0 (`MipMap`).
@@ -599,7 +618,8 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
     offset, buffer = L.offset, mipmap.buffer
     chord = jnp.arange(-chord_half, chord_half + 1).reshape((1,) * (uv.ndim - 1) + (-1,))
     # Each line's ints broadcast against the chord axis.
-    by_rows_, width_, height_, offset_ = (x[..., None] for x in (by_rows, width, height, offset))
+    by_rows_, width_, height_ = (x[..., None] for x in (by_rows, width, height))
+    level_ = _Level(mipmap, height_, width_, offset[..., None])
 
     def line(k, carry):
         q = jnp.round(q0) + k - lines_half
@@ -617,7 +637,7 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
             s = jnp.where(by_rows_, p, q[..., None]).astype(jnp.int32)
             t = jnp.where(by_rows_, q[..., None], p).astype(jnp.int32)
             inside = (s >= 0) & (s < width_) & (t >= 0) & (t < height_)
-            index = offset_ + fix(t, height_) * (width_ + 1) + fix(s, width_)
+            index = level_.row_start(fix(t, height_)) + fix(s, width_)
             texel = take_rows(buffer, index)
             if wrap == "border":
                 texel = jnp.where(inside[..., None], texel, jnp.broadcast_to(border, texel.shape))

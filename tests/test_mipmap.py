@@ -217,18 +217,21 @@ def test_from_levels_packs_what_it_is_given():
 
 
 @pytest.mark.parametrize("mipmap", [MIPMAP, MIPMAP_1, USER_MIPMAP], ids=["built", "one-channel", "user"])
-def test_every_row_is_followed_by_its_apron(mipmap):
-    # The layout `MipMap` documents: each level row by row, each row then a
-    # copy of its first texel (the pair (w − 1, 0) of `repeat`'s seam), both
-    # writers of build_mipmap (one channel, several) and from_levels.
+def test_the_buffer_layout_and_its_aprons(mipmap):
+    # The layout `MipMap` documents: each level row by row, each row of a
+    # one-channel pyramid then a copy of its first texel (the pair (w − 1, 0)
+    # of `repeat`'s seam); from both writers of build_mipmap (one channel,
+    # several) and from from_levels.
+    assert mipmap.apron == (1 if mipmap.channels == 1 else 0)
     buffer = np.asarray(mipmap.buffer)
     end = 0
     for k, ((h, w), offset) in enumerate(zip(mipmap.shapes, mipmap.offsets)):
         assert offset == end
-        rows = buffer[offset : offset + h * (w + 1)].reshape(h, w + 1, -1)
+        rows = buffer[offset : offset + h * (w + mipmap.apron)].reshape(h, w + mipmap.apron, -1)
         np.testing.assert_array_equal(rows[:, :w], mipmap.level(k))
-        np.testing.assert_array_equal(rows[:, w], rows[:, 0])
-        end = offset + h * (w + 1)
+        if mipmap.apron:
+            np.testing.assert_array_equal(rows[:, w], rows[:, 0])
+        end = offset + h * (w + mipmap.apron)
     assert buffer.shape[0] == end
 
 
