@@ -66,8 +66,9 @@ class MipMap(eqx.Module):
     j < w, and texel (i, 0) for j = w. With the apron a row's two bilinear
     taps are one contiguous pair for every wrap (`repeat`'s seam pair
     (w − 1, 0) included), which one-channel lookups fetch by one gather
-    (`_Level.bilinear`). Several channels are gathered a tap at a time,
-    where the apron's longer rows only cost index arithmetic. Build one
+    (`_Level.bilinear`). Several channels have no apron: they are gathered
+    a tap at a time, where longer rows would only cost index arithmetic
+    (benchmarks/RESULTS.md, session 6). Build one
     with `jaxtex.build_mipmap`, or from levels of your own with
     `MipMap.from_levels`; both keep the apron equal to column 0.
     """
@@ -330,8 +331,8 @@ class _Level(eqx.Module):
             pairs = [take_pairs(buffer, start + col) for start in starts]
             along_rows = [a + weighted(tx, b - a) for a, b in pairs]
         else:
-            # With three channels, (2, 3) slices made XLA:CPU's gather loop
-            # dearer than a gather per tap (1.8× the trilinear warp's kernel time).
+            # With several channels, (2, C) slices made XLA:CPU's gather loop
+            # dearer than a gather per tap (C = 3: 1.8× the trilinear warp's kernel time).
             cols = _tap_pair(x0.astype(jnp.int32), width, wrap)
             taps = [[take_rows(buffer, start + col) for col in cols] for start in starts]
             along_rows = [weighted(1 - tx, a) + weighted(tx, b) for a, b in taps]
