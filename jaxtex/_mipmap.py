@@ -268,13 +268,18 @@ class _Level(eqx.Module):
         offset = jnp.asarray(mipmap.offsets, jnp.int32)[index]
         return _Level(mipmap, side(0), side(1), offset)
 
+    @property
+    def row_length(self):
+        """Texels per stored row: the width and the apron (`MipMap`'s layout)."""
+        return self.width + 1 if self.mipmap.apron else self.width
+
     def row_start(self, row):
-        """The buffer index of column 0 of a row (`MipMap`'s layout)."""
-        return self.offset + row * (self.width + 1 if self.mipmap.apron else self.width)
+        """The buffer index of column 0 of a row."""
+        return self.offset + row * self.row_length
 
     def lookup(self, uv, *, filter, wrap, border):
         """`interpolate` with any filter of `FILTERS` on this level (level 0's `nearest`/`bicubic`)."""
-        height, width, offset, buffer = self.height, self.width, self.offset, self.mipmap.buffer
+        height, width, buffer = self.height, self.width, self.mipmap.buffer
 
         def fetch(iy, ix):
             return take_rows(buffer, self.row_start(iy) + ix)
@@ -616,11 +621,12 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
     p0 = jnp.where(by_rows, centre[..., 0], centre[..., 1])
     q0 = jnp.where(by_rows, centre[..., 1], centre[..., 0])
     fix = WRAPS[wrap][0]
-    offset, buffer = L.offset, mipmap.buffer
+    buffer = mipmap.buffer
     chord = jnp.arange(-chord_half, chord_half + 1).reshape((1,) * (uv.ndim - 1) + (-1,))
     # Each line's ints broadcast against the chord axis.
-    by_rows_, width_, height_ = (x[..., None] for x in (by_rows, width, height))
-    level_ = _Level(mipmap, height_, width_, offset[..., None])
+    by_rows_, width_, height_, offset_, row_length_ = (
+        x[..., None] for x in (by_rows, width, height, L.offset, L.row_length)
+    )
 
     def line(k, carry):
         q = jnp.round(q0) + k - lines_half
@@ -638,7 +644,7 @@ def _ewa_level(mipmap, level, uv, d0, d1, wrap, border, bounds):
             s = jnp.where(by_rows_, p, q[..., None]).astype(jnp.int32)
             t = jnp.where(by_rows_, q[..., None], p).astype(jnp.int32)
             inside = (s >= 0) & (s < width_) & (t >= 0) & (t < height_)
-            index = level_.row_start(fix(t, height_)) + fix(s, width_)
+            index = offset_ + fix(t, height_) * row_length_ + fix(s, width_)
             texel = take_rows(buffer, index)
             if wrap == "border":
                 texel = jnp.where(inside[..., None], texel, jnp.broadcast_to(border, texel.shape))

@@ -50,7 +50,7 @@ def _grid_axes(shape, dtype):
 
 
 def _preimages(src_from_dst, xs, ys):
-    """Source points `(..., 2)` of the grid `(xs, ys)` under `src_from_dst`, their validity, and W.
+    """Source points `(..., 2)` of the grid `(xs, ys)` under `src_from_dst`, and their validity.
 
     Valid: in front (W > 0) with finite X, Y; invalid points are at 0. (A
     finite X/W can still overflow to ±inf: `interpolate` treats that as
@@ -58,7 +58,7 @@ def _preimages(src_from_dst, xs, ys):
     """
     X, Y, W = _projective_grid(src_from_dst, xs, ys)
     valid = (W > 0) & jnp.isfinite(X) & jnp.isfinite(Y)
-    return jnp.stack([safe_divide(X, W, where=valid), safe_divide(Y, W, where=valid)], axis=-1), valid, W
+    return jnp.stack([safe_divide(X, W, where=valid), safe_divide(Y, W, where=valid)], axis=-1), valid
 
 
 def _block_rows(height: int, width: int, block_size: int) -> tuple[int, int]:
@@ -138,7 +138,7 @@ def warp_backward(
     src_from_dst = invert_homography(H)
     if filter in FILTERS and supersample == 1:
         # The plain path: one fused pass over the output.
-        source_xy, valid, _ = _preimages(src_from_dst, *_grid_axes(out_shape, dtype))
+        source_xy, valid = _preimages(src_from_dst, *_grid_axes(out_shape, dtype))
         value, coverage = remap_with_coverage(
             image, source_xy, valid, filter=filter, wrap=wrap, border=border
         )
@@ -166,7 +166,7 @@ def warp_backward(
         """Value and coverage of one sub-sample (offset dx, dy) of each pixel of the grid (xs, ys)."""
         if filter not in FILTERS:
             return mip_samples(ys, dx, dy)
-        q, valid, _ = _preimages(src_from_dst, xs + dx, ys + dy)
+        q, valid = _preimages(src_from_dst, xs + dx, ys + dy)
         # Coverage: the level-0 bilinear taps' weight inside the source. For
         # another filter only its weights are used, so under jit the bilinear
         # value's gathers are dead code; without `return_mask`, all of it is.
