@@ -88,9 +88,9 @@ def main():
     rows = [r for r in ROWS if not args.only or r[0] == "bilinear" or r[0] in args.only.split(",")]
     versions = {"now": jaxtex}
     if args.against:
-        tmp = tempfile.mkdtemp()
-        _export(args.against, Path(tmp))
-        sys.path.insert(0, tmp)
+        tmp = tempfile.TemporaryDirectory()  # removed at exit, after the module's last use
+        _export(args.against, Path(tmp.name))
+        sys.path.insert(0, tmp.name)
         versions[args.against] = importlib.import_module("jaxtex_at_rev")
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     cores = "one pinned core, XLA single-threaded" if args.one_core else f"{os.cpu_count()} cores"
