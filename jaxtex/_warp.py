@@ -49,16 +49,37 @@ def _grid_axes(shape, dtype):
     return jnp.arange(width, dtype=dtype), jnp.arange(height, dtype=dtype)
 
 
-def _preimages(src_from_dst, xs, ys):
-    """Source points `(..., 2)` of the grid `(xs, ys)` under `src_from_dst`, and their validity.
+def _preimages(src_from_dst, xs, ys, *, own_kernels):
+    """Source points x = X/W, y = Y/W of the grid `(xs, ys)` under `src_from_dst`, 1/W, and their validity.
 
-    Valid: in front (W > 0) with finite X, Y; invalid points are at 0. (A
-    finite X/W can still overflow to ±inf: `interpolate` treats that as
-    invalid too.)
+    Valid: in front (W > 0) with finite x, y; invalid points are at 0, with
+    1/W = 0. Each of x, y, 1/W is `(len(ys), len(xs))`.
+
+    XLA:CPU fuses this arithmetic into the lookup's gather loop unless a
+    division ends it, so `own_kernels` says where it runs:
+    - `True`: the double-`where` with its selects *before* the divisions
+      (W = −1 and X, Y = 0 behind the camera, 1/W < 0 marking them), so each
+      quotient is computed once per pixel in a kernel of its own. For
+      lookups whose loop runs once per output value, which is once per
+      channel, and for the MIP filters, which read x, y and 1/W in several
+      kernels. Fused, the three-channel trilinear warp of
+      benchmarks/aa_cost.py took 1.1× as long;
+    - `False`: `safe_divide`'s select after the division, so that it all
+      fuses into the loop, for a one-channel level-0 lookup (kernels of
+      their own cost its bilinear warp 1.06×). No 1/W, and a finite X/W
+      that overflows to ±inf is left to `interpolate`, which treats it as
+      invalid.
     """
     X, Y, W = _projective_grid(src_from_dst, xs, ys)
+    if own_kernels:
+        front = W > 0
+        W = jnp.where(front, W, -1)
+        r, x, y = 1 / W, jnp.where(front, X, 0) / W, jnp.where(front, Y, 0) / W
+        valid = (r > 0) & jnp.isfinite(x) & jnp.isfinite(y)
+        return jnp.where(valid, x, 0), jnp.where(valid, y, 0), jnp.where(valid, r, 0), valid
+    # Only for `interpolate`, whose own validity covers an overflowed X/W.
     valid = (W > 0) & jnp.isfinite(X) & jnp.isfinite(Y)
-    return jnp.stack([safe_divide(X, W, where=valid), safe_divide(Y, W, where=valid)], axis=-1), valid
+    return safe_divide(X, W, where=valid), safe_divide(Y, W, where=valid), None, valid
 
 
 def _block_rows(height: int, width: int, block_size: int) -> tuple[int, int]:
@@ -136,16 +157,17 @@ def warp_backward(
     dtype = float_dtype(image, H)
     image, H = image.astype(dtype), H.astype(dtype)
     src_from_dst = invert_homography(H)
+    channels = image.shape[2]
     if filter in FILTERS and supersample == 1:
         # The plain path: one fused pass over the output.
-        source_xy, valid = _preimages(src_from_dst, *_grid_axes(out_shape, dtype))
+        xs, ys = _grid_axes(out_shape, dtype)
+        x, y, _, valid = _preimages(src_from_dst, xs, ys, own_kernels=channels > 1)
         value, coverage = remap_with_coverage(
-            image, source_xy, valid, filter=filter, wrap=wrap, border=border
+            image, jnp.stack([x, y], axis=-1), valid, filter=filter, wrap=wrap, border=border
         )
         return (value, coverage) if return_mask else value
 
     src_shape = image.shape[:2]
-    channels = image.shape[2]
     if filter not in FILTERS:
         if mipmap is None:
             mipmap = build_mipmap(image)
@@ -166,7 +188,8 @@ def warp_backward(
         """Value and coverage of one sub-sample (offset dx, dy) of each pixel of the grid (xs, ys)."""
         if filter not in FILTERS:
             return mip_samples(ys, dx, dy)
-        q, valid = _preimages(src_from_dst, xs + dx, ys + dy)
+        x, y, _, valid = _preimages(src_from_dst, xs + dx, ys + dy, own_kernels=channels > 1)
+        q = jnp.stack([x, y], axis=-1)
         # Coverage: the level-0 bilinear taps' weight inside the source. For
         # another filter only its weights are used, so under jit the bilinear
         # value's gathers are dead code; without `return_mask`, all of it is.
@@ -187,13 +210,7 @@ def warp_backward(
         a stacked array used by several kernels to memory and reads it back
         (see `jaxtex._footprint.entries`).
         """
-        X, Y, W = _projective_grid(src_from_dst, xs + dx, ys + dy)
-        front = W > 0
-        r = safe_divide(1, W, where=front)  # one reciprocal, not a division per use
-        x, y = X * r, Y * r
-        # Points at infinity (X/W overflowed) are invalid, as in `interpolate`.
-        valid = front & jnp.isfinite(x) & jnp.isfinite(y)
-        x, y = jnp.where(valid, x, 0), jnp.where(valid, y, 0)
+        x, y, r, valid = _preimages(src_from_dst, xs + dx, ys + dy, own_kernels=True)
         if return_mask:
             q = jnp.stack([x, y], axis=-1)
             _, coverage = remap_with_coverage(image, q, valid, filter="bilinear", wrap=wrap, border=border_c)
@@ -203,7 +220,7 @@ def warp_backward(
         # J_ij = (S_ij − q_i S_2j) / W (`homography_jacobian`), over n, in
         # source pixels (texels of level 0), scaled to the pyramid's level 0
         # if it is a user's of another size.
-        r = jnp.where(valid, r, 0) / n
+        r = r / n
         S = src_from_dst
         rx = r if mip_shape == src_shape else r * (mip_shape[1] / src_shape[1])
         ry = r if mip_shape == src_shape else r * (mip_shape[0] / src_shape[0])

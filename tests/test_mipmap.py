@@ -901,6 +901,26 @@ def test_warp_is_finite_and_border_beyond_the_horizon(filter):
     assert np.abs(out[:7] - BORDER).max() > 0.1  # the rows in front show the texture
 
 
+# Two filters: the preimage and its footprint, where the horizon is handled,
+# are the same code for every MIP filter (`_preimages`); anisotropic and EWA
+# each compile a gradient of 6–11 s, and their footprints' extremes are
+# covered by test_grazing_angles_and_extreme_anisotropy_are_finite.
+@pytest.mark.parametrize("filter", ["nearest_mipmap", "trilinear"])
+def test_warp_gradients_are_finite_across_the_horizon(filter):
+    # Pixels behind the camera (W ≤ 0 there, the preimage's divisions by a
+    # stand-in) are masked to the border: neither they nor the footprint's
+    # 1/W may leak into the gradients, with respect to the image or H.
+    weights = jnp.asarray(np.random.default_rng(3).normal(size=OUT + (2,)))
+
+    def loss(image, H):
+        out = jaxtex.warp_backward(image, H, OUT, filter=filter, max_anisotropy=MAX_ANISOTROPY, border=BORDER)
+        return jnp.sum(out * weights)
+
+    d_image, d_H = jax.jit(jax.grad(loss, argnums=(0, 1)))(TEXTURE, H_HORIZON)
+    assert np.all(np.isfinite(d_image)) and np.all(np.isfinite(d_H))
+    assert np.abs(d_image).max() > 0.1 and np.abs(d_H).max() > 1  # the rows in front are differentiable
+
+
 @pytest.mark.parametrize("filter", ["trilinear"])
 def test_warp_explicit_mipmap(filter):
     # The built pyramid and the same one passed in agree; another one is used
