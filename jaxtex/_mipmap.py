@@ -256,7 +256,7 @@ class _Level(eqx.Module):
     offset: Array
 
     @staticmethod
-    def at(mipmap: MipMap, index: Array) -> "_Level":
+    def at(mipmap: MipMap, index: Array, offset: Array | None = None) -> "_Level":
         def side(axis):
             sides = [shape[axis] for shape in mipmap.shapes]
             if all(n == max(1, sides[0] >> k) for k, n in enumerate(sides)):
@@ -265,13 +265,18 @@ class _Level(eqx.Module):
                 return jnp.maximum(1, jnp.right_shift(jnp.int32(sides[0]), index))
             return jnp.asarray(sides, jnp.int32)[index]  # a pyramid of the user's own
 
-        offset = jnp.asarray(mipmap.offsets, jnp.int32)[index]
+        if offset is None:
+            offset = jnp.asarray(mipmap.offsets, jnp.int32)[index]
         return _Level(mipmap, side(0), side(1), offset)
+
+    def end(self):
+        """The buffer index just past this level (its row `height`): the next level's offset."""
+        return self.row_start(self.height)
 
     @property
     def row_length(self):
         """Texels per stored row: the width and the apron (`MipMap`'s layout)."""
-        return self.width + 1 if self.mipmap.apron else self.width
+        return self.width + self.mipmap.apron
 
     def row_start(self, row):
         """The buffer index of column 0 of a row."""
@@ -317,15 +322,15 @@ class _Level(eqx.Module):
             # level, which is separable: on an axis of n texels, the taps of
             # x = u·n − ½ inside [0, n) carry min(x + 1, n − x) clipped to
             # [0, 1] of it (the outer tap's share on [−1, 0] and [n − 1, n],
-            # where both clamped taps are the edge texel). The rest goes to
-            # the border value. A few float operations per axis and point,
-            # folded into the row weights, instead of masking every tap.
-            def inside(w, n):
-                n = n.astype(w.dtype)
-                x = w * n - 0.5
-                return jnp.clip(jnp.minimum(x + 1, n - x), 0, 1)
+            # where both clamped taps are the edge texel), which is
+            # d·n + ½ for d = min(u, 1 − u), the point's distance to the
+            # nearer edge (`_Point`). The rest goes to the border value. Three
+            # float operations per axis and level, folded into the row
+            # weights, instead of masking every tap.
+            def inside(d, n):
+                return jnp.clip(d * n.astype(d.dtype) + 0.5, 0, 1)
 
-            share = inside(point.u_border, width) * inside(point.v_border, height)
+            share = inside(point.u_edge, width) * inside(point.v_edge, height)
             wy = [w * share for w in wy]
         starts = [self.row_start(row) for row in rows]
         if buffer.shape[1] == 1:
@@ -365,10 +370,11 @@ class _Point(eqx.Module):
 
     u: Array
     v: Array
-    # `border` only: u, v clipped to [−1, 2], for the part of each axis's
+    # `border` only: the distances min(w, 1 − w) of u, v clipped to [−1, 2]
+    # to the nearer edge (negative outside), for the part of each axis's
     # weight that falls inside a level (`_Level.bilinear`).
-    u_border: Array | None = None
-    v_border: Array | None = None
+    u_edge: Array | None = None
+    v_edge: Array | None = None
 
     @staticmethod
     def of(uv, wrap) -> "_Point":
@@ -383,7 +389,8 @@ class _Point(eqx.Module):
         clamped = _Point(jnp.clip(u, 0, 1), jnp.clip(v, 0, 1))
         if wrap == "clamp":
             return clamped
-        return _Point(clamped.u, clamped.v, jnp.clip(u, -1, 2), jnp.clip(v, -1, 2))
+        u, v = jnp.clip(u, -1, 2), jnp.clip(v, -1, 2)
+        return _Point(clamped.u, clamped.v, jnp.minimum(u, 1 - u), jnp.minimum(v, 1 - v))
 
 
 def _fold(w):
@@ -441,8 +448,12 @@ def _trilinear_levels(mipmap, lam):
     lower = jnp.floor(lam)
     t = lam - lower
     lower = lower.astype(jnp.int32)
-    upper = jnp.minimum(lower + 1, mipmap.num_levels - 1)
-    return _Level.at(mipmap, lower), _Level.at(mipmap, upper), t
+    last = mipmap.num_levels - 1
+    first = _Level.at(mipmap, lower)
+    # The next level starts where this one ends: arithmetic, not a second table lookup.
+    offset = jnp.where(lower < last, first.end(), first.offset)
+    second = _Level.at(mipmap, jnp.minimum(lower + 1, last), offset)
+    return first, second, t
 
 
 def _trilinear_at(levels, point, wrap, border):
