@@ -1,10 +1,12 @@
-"""Test-process settings: float64 available, rank promotion an error, bounded hypothesis.
+"""Test-process settings: float64 available, rank promotion an error, bounded hypothesis,
+and the scripts of `background`-marked tests started early (`tests/background.py`).
 
 x64 is enabled for the whole process so that gradients can be checked
 against finite differences in float64; tests of float32 inputs still assert
 float32 outputs (see `tests/helpers.py:assert_dtype`).
 """
 
+import background
 import jax
 import pytest
 from hypothesis import settings
@@ -25,3 +27,25 @@ def pytest_sessionstart(session):
 
     if torch.version.cuda is not None:
         pytest.exit(f"torch {torch.__version__} is a CUDA build; install torch==2.13.0 (CPU).", returncode=3)
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "background(command): the test checks a script started at collection (tests/background.py)"
+    )
+
+
+def pytest_collection_modifyitems(items):
+    # Last, so that their scripts have had the rest of the run to finish (a stable sort).
+    items.sort(key=lambda item: item.get_closest_marker("background") is not None)
+
+
+def pytest_collection_finish(session):
+    if session.config.option.collectonly:
+        return
+    for item in session.items:
+        background.start(item)
+
+
+def pytest_sessionfinish(session):
+    background.stop_all()

@@ -3,14 +3,16 @@
 Each runs in a fresh interpreter, as a user runs it (`python examples/X.py
 --out FILE`), writing into a temporary folder; the pictures are read back
 with imageio (installed with scikit-image) to check they are images of the
-layout the script describes. About 80 s in all on 2 cores, mostly the
-fitting examples' compilation.
+layout the script describes. 80–170 s of compiling in all on this machine,
+mostly the fitting examples', so the scripts run beside the other tests
+(`tests/background.py`).
 """
 
+import functools
 import pathlib
-import subprocess
 import sys
 
+import background
 import imageio.v3 as iio
 import pytest
 
@@ -30,17 +32,22 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("name", CASES)
-def test_example_runs_and_writes_its_pictures(name, tmp_path):
-    extra, pictures, word = CASES[name]
-    where = ["--out-dir", str(tmp_path)] if name == "shading_gallery" else ["--out", str(tmp_path / "out.png")]
-    done = subprocess.run(
-        [sys.executable, str(EXAMPLES / f"{name}.py"), *where, *extra],
-        capture_output=True, text=True, timeout=600, cwd=tmp_path,
-    )  # fmt: skip
+def command(name, workdir):
+    """The user's command line for example `name`, writing into `workdir`."""
+    extra, _, _ = CASES[name]
+    where = ["--out-dir", str(workdir)] if name == "shading_gallery" else ["--out", str(workdir / "out.png")]
+    return [sys.executable, str(EXAMPLES / f"{name}.py"), *where, *extra], None
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(name, marks=pytest.mark.background(functools.partial(command, name))) for name in CASES]
+)
+def test_example_runs_and_writes_its_pictures(name, request):
+    _, pictures, word = CASES[name]
+    done = background.outcome(request)
     assert done.returncode == 0, done.stdout + done.stderr
     assert word in done.stdout, done.stdout
     for picture in pictures:
-        image = iio.imread(tmp_path / picture)
+        image = iio.imread(done.workdir / picture)
         assert image.ndim == 3 and image.shape[0] >= 32 and image.shape[1] >= 32, (picture, image.shape)
         assert image.std() > 0, f"{picture} is blank"
