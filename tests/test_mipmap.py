@@ -993,10 +993,12 @@ def test_warp_supersample(filter):
     "filter, supersample", [("anisotropic", 1), ("ewa", 1), ("trilinear", 2), ("bilinear", 2)]
 )
 def test_warp_blocks_do_not_change_the_result(filter, supersample):
-    # Blocks of whole rows (here 3 blocks of 3 rows for 9: none padded; and 4
-    # blocks of 3 rows for 9 + 3 padded rows that are dropped), with and
-    # without the mask: one block gives the same values. Bug (fixed): without
-    # the mask, a multi-block MIP warp failed to reshape its (absent) coverage.
+    # Blocks of whole rows give the values of one block: 3 blocks of 3 rows
+    # for 9, none padded, with the mask; and 4 blocks of 3 rows for 9 + 3
+    # padded rows that are dropped, without it. Bug (fixed): without the
+    # mask, a multi-block MIP warp failed to reshape its (absent) coverage.
+    # (Each call compiles a program of its own: 6–8 s for EWA and
+    # anisotropic, so two block layouts, not every layout with both.)
     def run(block_size, return_mask):
         return jaxtex.warp_backward(
             TEXTURE, H_HORIZON, OUT, filter=filter, supersample=supersample, max_anisotropy=MAX_ANISOTROPY,
@@ -1004,11 +1006,10 @@ def test_warp_blocks_do_not_change_the_result(filter, supersample):
         )  # fmt: skip
 
     whole, whole_mask = run(10**6, True)
-    for block_size in (33, 30):
-        value, mask = run(block_size, True)
-        np.testing.assert_allclose(value, whole, rtol=0, atol=1e-13)
-        np.testing.assert_allclose(mask, whole_mask, rtol=0, atol=1e-13)
-        np.testing.assert_allclose(run(block_size, False), whole, rtol=0, atol=1e-13)
+    value, mask = run(33, True)
+    np.testing.assert_allclose(value, whole, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(mask, whole_mask, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(run(30, False), whole, rtol=0, atol=1e-13)
 
 
 def test_warp_eager_matches_jit():
