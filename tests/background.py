@@ -6,9 +6,11 @@ in-process tests keep about one of the two cores busy, since XLA compiles on
 one thread, so these scripts run beside them instead: `conftest.py` starts
 every selected test's script when collection ends and moves those tests to
 the end of the run, where each waits for its own script and checks what it
-did. A test marked `@pytest.mark.background(command)` gets its script's
-outcome from `outcome(request)`; `command(workdir)` returns the script's
-`(argv, env)`, `env` None for this process's environment.
+did. A test marked `@pytest.mark.background.with_args(command)` gets its
+script's outcome from `outcome(request)`; `command(workdir)` returns the
+script's `(argv, env)`, `env` None for this process's environment. (Not
+`pytest.mark.background(command)`: a mark given one function as its only
+argument marks that function instead, and the test is silently lost.)
 """
 
 import dataclasses

@@ -40,7 +40,8 @@ def command(name, workdir):
 
 
 @pytest.mark.parametrize(
-    "name", [pytest.param(name, marks=pytest.mark.background(functools.partial(command, name))) for name in CASES]
+    "name",
+    [pytest.param(name, marks=pytest.mark.background.with_args(functools.partial(command, name))) for name in CASES],
 )
 def test_example_runs_and_writes_its_pictures(name, request):
     _, pictures, word = CASES[name]

@@ -19,7 +19,7 @@ def command(workdir):
     return [sys.executable, str(SCRIPT)], env
 
 
-@pytest.mark.background(command)
+@pytest.mark.background.with_args(command)
 def test_sharded_batches_match_one_device(request):
     done = background.outcome(request)
     assert done.returncode == 0, done.stdout + done.stderr
