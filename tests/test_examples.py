@@ -39,10 +39,11 @@ def command(name, workdir):
     return [sys.executable, str(EXAMPLES / f"{name}.py"), *where, *extra], None
 
 
-@pytest.mark.parametrize(
-    "name",
-    [pytest.param(name, marks=pytest.mark.background.with_args(functools.partial(command, name))) for name in CASES],
-)
+def marked(name):
+    return pytest.param(name, marks=pytest.mark.background.with_args(functools.partial(command, name)))
+
+
+@pytest.mark.parametrize("name", [marked(name) for name in CASES])
 def test_example_runs_and_writes_its_pictures(name, request):
     _, pictures, word = CASES[name]
     done = background.outcome(request)
