@@ -5,6 +5,7 @@ Both take `H = dst_from_src`, as OpenCV's `warpPerspective` does without
 `(width, height)`.
 """
 
+import functools
 import itertools
 import operator
 
@@ -148,10 +149,32 @@ def warp_backward(
 
     **Returns:** the warped `(height, width, C)` image, and the mask if asked.
     """
+    # Jitted as one program: run op by op (a call outside the user's jit), the
+    # MIP filters took 8–12 s of compiling primitives on their first call,
+    # against about 1 s for the whole program. `out_shape` and the options
+    # are static, the arrays (and `border`, `lod_bias`) traced.
+    return _warp_backward(
+        image, H, _check_out_shape(out_shape), filter=filter, wrap=wrap, border=border, return_mask=return_mask,
+        supersample=supersample, max_anisotropy=max_anisotropy, lod_bias=lod_bias, measure=measure, axes=axes,
+        mipmap=mipmap, block_size=block_size,
+    )  # fmt: skip
+
+
+@functools.partial(
+    jax.jit,
+    static_argnames=(
+        "out_shape", "filter", "wrap", "return_mask", "supersample", "max_anisotropy", "measure", "axes",
+        "block_size",
+    ),
+)  # fmt: skip
+def _warp_backward(
+    image, H, out_shape, *, filter, wrap, border, return_mask, supersample, max_anisotropy, lod_bias, measure, axes,
+    mipmap, block_size,
+):  # fmt: skip
+    """`warp_backward`'s program, `out_shape` already checked."""
     image = check_image("image", image)
     H = as_shaped("H", H, (3, 3))
     check_mip_options(filter, wrap, measure, axes, max_anisotropy)
-    out_shape = _check_out_shape(out_shape)
     if not (isinstance(supersample, int) and supersample >= 1):
         raise ValueError(f"`supersample` must be a positive int, got {supersample!r}.")
     dtype = float_dtype(image, H)
@@ -299,10 +322,17 @@ def warp_forward(
     weight where weight > 0 and `border` elsewhere, and the per-pixel weight
     `(height, width)` — zero in the holes, so they are visible.
     """
+    # Jitted as one program, as `warp_backward` is (op by op, its first call
+    # took 3–4 s of compiling primitives).
+    return _warp_forward(image, H, _check_out_shape(out_shape), splat=splat, border=border)
+
+
+@functools.partial(jax.jit, static_argnames=("out_shape", "splat"))
+def _warp_forward(image, H, out_shape, *, splat, border):
+    """`warp_forward`'s program, `out_shape` already checked."""
     image = check_image("image", image)
     H = as_shaped("H", H, (3, 3))
     check_option("splat", splat, _SPLATS)
-    out_shape = _check_out_shape(out_shape)
     dtype = float_dtype(image, H)
     image, H = image.astype(dtype), H.astype(dtype)
     out_h, out_w = out_shape

@@ -1013,10 +1013,12 @@ def test_warp_blocks_do_not_change_the_result(filter, supersample):
 
 
 def test_warp_eager_matches_jit():
-    # Called outside jit (JAX's eager dispatch). Fully op by op, under
-    # `jax.disable_jit()`, a warp costs ~10 s of compiling primitives here, so
-    # that stricter run is left to the lookups it is made of
-    # (test_sample_mipmap_eager_matches_jit, every MIP filter).
+    # Called outside any jit, as a user calls it (warp_backward then compiles
+    # its own program), against the call inside a user's jit (`warp`). Fully
+    # op by op, under `jax.disable_jit()`, a warp costs ~10 s of compiling
+    # primitives here, so that stricter run is left to the lookups it is made
+    # of (test_sample_mipmap_eager_matches_jit, every MIP filter) and to
+    # test_warp.py's test_eager_matches_jit (the level-0 filters).
     options = dict(filter="trilinear", supersample=2)
     eager = jaxtex.warp_backward(
         TEXTURE, H_HORIZON, OUT, **options, max_anisotropy=MAX_ANISOTROPY, border=BORDER

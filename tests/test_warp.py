@@ -403,6 +403,29 @@ def test_eager_matches_jit():
     assert_eager_matches_jit(forward, SMALL, H_PUSH, rtol=0, atol=1e-13)
 
 
+def test_warps_compile_once_per_shape_and_options():
+    # warp_backward and warp_forward jit their own programs, static in the
+    # output shape and the options, traced in the arrays: a new border or
+    # lod_bias value reuses the program, a new option compiles another.
+    from jaxtex._warp import _warp_backward, _warp_forward
+
+    def programs_after(call):
+        call()
+        return _warp_backward._cache_size(), _warp_forward._cache_size()
+
+    def backward(**options):
+        return lambda: jaxtex.warp_backward(SMALL, H_SMALL, SMALL_OUT, filter="trilinear", **options)
+
+    def forward(border):
+        return lambda: jaxtex.warp_forward(SMALL, H_PUSH_SMALL, list(SMALL_OUT), border=border)
+
+    first = programs_after(backward(border=0.25, lod_bias=0.0))
+    assert programs_after(backward(border=-1.0, lod_bias=0.5)) == first
+    assert programs_after(backward(border=-1.0, lod_bias=0.5, max_anisotropy=3)) == (first[0] + 1, first[1])
+    first = programs_after(forward(0.25))
+    assert programs_after(forward(2.0)) == first
+
+
 def test_vmap_matches_loop():
     rng = np.random.default_rng(13)
     images = rng.random((3,) + SMALL.shape)
