@@ -4,7 +4,12 @@
 
 Each row: `jax.jit(f).lower(*args).compile()` timed once in a fresh cache
 (`jax.clear_caches()` before each), float32, small representative shapes.
-Prints a markdown table; the figures in RESULTS.md come from it.
+A second table times the first call outside any jit, `f(*args)` until its
+result is ready, also in a fresh cache: what a user's first eager call
+costs. Functions that jit their own program (`warp_backward`,
+`warp_forward`, `build_mipmap`) pay about one compile there; the others run
+op by op, compiling each primitive. Prints markdown tables; the figures in
+RESULTS.md come from it.
 """
 
 import functools
@@ -55,4 +60,11 @@ for name, fn, args in CASES:
     jax.clear_caches()
     start = time.perf_counter()
     jax.jit(fn).lower(*args).compile()
+    print(f"| {name} | {time.perf_counter() - start:.2f} |")
+
+print("\n| function (shape, options) | first call outside jit (s) |\n| --- | ---: |")
+for name, fn, args in CASES:
+    jax.clear_caches()
+    start = time.perf_counter()
+    jax.block_until_ready(fn(*args))
     print(f"| {name} | {time.perf_counter() - start:.2f} |")
