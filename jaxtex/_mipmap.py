@@ -178,8 +178,8 @@ def _halve(x: Array, axis: int) -> Array:
     return jnp.moveaxis(out, 0, axis)
 
 
-# Jitted as one program: op by op, the first build of a 256×320×3 pyramid took
-# 7.7 s of compiling primitives.
+# Jitted as one program: op by op, the first build of a 64×96×3 pyramid took
+# 5.3 s of compiling primitives, against 0.5 s (benchmarks/compile_times.py).
 @functools.partial(jax.jit, static_argnames="levels")
 def build_mipmap(texture: Float[ArrayLike, "H W C"], *, levels: int | None = None) -> MipMap:
     """Build the MIP pyramid of a texture of any size, level 0 the texture itself.

@@ -150,8 +150,9 @@ def warp_backward(
     **Returns:** the warped `(height, width, C)` image, and the mask if asked.
     """
     # Jitted as one program: run op by op (a call outside the user's jit), the
-    # MIP filters took 8–12 s of compiling primitives on their first call,
-    # against about 1 s for the whole program. `out_shape` and the options
+    # MIP filters took 13–19 s of compiling primitives on their first call,
+    # against 1.6–4.6 s for the whole program (64×96×3,
+    # benchmarks/compile_times.py). `out_shape` and the options
     # are static, the arrays (and `border`, `lod_bias`) traced.
     return _warp_backward(
         image, H, _check_out_shape(out_shape), filter=filter, wrap=wrap, border=border, return_mask=return_mask,
@@ -323,7 +324,7 @@ def warp_forward(
     `(height, width)` — zero in the holes, so they are visible.
     """
     # Jitted as one program, as `warp_backward` is (op by op, its first call
-    # took 3–4 s of compiling primitives).
+    # took 3.9 s of compiling primitives, against 1.2 s).
     return _warp_forward(image, H, _check_out_shape(out_shape), splat=splat, border=border)
 
 
