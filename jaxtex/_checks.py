@@ -4,6 +4,7 @@ These run in Python while JAX traces, so they cost nothing in the compiled
 program, and their messages quote what was expected next to what came.
 """
 
+import operator
 from collections.abc import Collection, Sequence
 
 import jax
@@ -77,3 +78,19 @@ def as_float_array(x) -> jax.Array:
     """`x` as a JAX array, keeping a floating dtype and giving others the default float dtype."""
     x = jnp.asarray(x)
     return x if jnp.issubdtype(x.dtype, jnp.floating) else x.astype(jnp.result_type(float))
+
+
+def check_positive_int(name: str, value) -> int:
+    """`value` as a Python int if it is a positive integer (numpy's too, not bool), else `ValueError`.
+
+    For the static counts of the API (`supersample`, `max_anisotropy`,
+    `max_steps`, …): each fixes a shape or a loop, so it must be known at
+    trace time, and a float or a traced value is a mistake worth naming.
+    """
+    try:
+        number = operator.index(value)
+    except TypeError:
+        number = None
+    if number is None or isinstance(value, bool) or number < 1:
+        raise ValueError(f"`{name}` must be a positive int, got {value!r}.")
+    return number

@@ -1,5 +1,6 @@
 """Shared test helpers: finite-difference gradient checks, run-it-several-ways checks."""
 
+import contextlib
 import functools
 
 import jax
@@ -173,3 +174,24 @@ def frame(a, b, c):
         @ np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
         @ np.array([[1, 0, 0], [0, cc, -sc], [0, sc, cc]])
     )
+
+
+@contextlib.contextmanager
+def count_compiles():
+    """Count the XLA programs compiled inside the block, through `jax.monitoring` (a public API).
+
+    Yields a list that holds one entry per backend compilation once the
+    block ends; make the inputs before entering it, since creating an array
+    eagerly compiles a program of its own.
+    """
+    compiled = []
+
+    def listen(event, duration, **kwargs):
+        if event == "/jax/core/compile/backend_compile_duration":
+            compiled.append(duration)
+
+    jax.monitoring.register_event_duration_secs_listener(listen)
+    try:
+        yield compiled
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listen)
