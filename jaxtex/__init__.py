@@ -6,6 +6,7 @@ x = u·W − ½; images are channels-last (H, W, C); homographies are 3×3,
 column-vector, named `dst_from_src`, and oriented.
 """
 
+from ._alignment import AlignmentFit as AlignmentFit, align_images as align_images
 from ._camera import PinholeCamera as PinholeCamera
 from ._colour import linear_to_srgb as linear_to_srgb, srgb_to_linear as srgb_to_linear
 from ._coords import pixel_to_uv as pixel_to_uv, uv_to_pixel as uv_to_pixel
@@ -25,12 +26,7 @@ from ._envmap import (
     sample_spheremap as sample_spheremap,
     spheremap_uv as spheremap_uv,
 )
-from ._fit import (
-    AlignmentFit as AlignmentFit,
-    HomographyFit as HomographyFit,
-    align_images as align_images,
-    fit_homography as fit_homography,
-)
+from ._fit import HomographyFit as HomographyFit, fit_homography as fit_homography
 from ._footprint import mip_level as mip_level, uv_jacobian as uv_jacobian
 from ._mipmap import (
     MipMap as MipMap,

@@ -20,8 +20,11 @@ from jaxtyping import Array, ArrayLike, Bool, Float
 from ._checks import as_shaped, check_shape, float_dtype, over_points
 from ._numerics import safe_divide, safe_sqrt
 
-# Corners of the abstract parameter square, in the order `square_to_quad` maps them.
-UNIT_SQUARE = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
+# `quad_is_valid`'s default tolerance on the sine of a turn, in units of ε:
+# each cross product of edges rounds with a relative error of a few ε, and
+# 64 ε leaves room for the edges' own rounding without accepting a visibly
+# degenerate quad (sin 7.6e-6 rad in float32).
+QUAD_RTOL_IN_EPS = 64
 
 
 def _det2(a, b, c, d):
@@ -265,11 +268,11 @@ def quad_is_valid(quad: Float[ArrayLike, "4 2"], *, rtol: float | None = None) -
     angle. False for three collinear corners, repeated corners, a bow-tie
     (self-intersecting) or a concave quad. Works under jit and vmap.
 
-    `rtol` defaults to 64 ε of the dtype (rounding in the cross products).
+    `rtol` defaults to 64 ε of the dtype (`QUAD_RTOL_IN_EPS`: rounding in the cross products).
     """
     quad = _check_quad("quad", quad)
     dtype = quad.dtype
-    rtol = 64 * jnp.finfo(dtype).eps if rtol is None else rtol
+    rtol = QUAD_RTOL_IN_EPS * jnp.finfo(dtype).eps if rtol is None else rtol
     edges = jnp.roll(quad, -1, axis=0) - quad
     nxt = jnp.roll(edges, -1, axis=0)
     cross = edges[:, 0] * nxt[:, 1] - edges[:, 1] * nxt[:, 0]
@@ -279,8 +282,14 @@ def quad_is_valid(quad: Float[ArrayLike, "4 2"], *, rtol: float | None = None) -
     return finite & (jnp.all(cross > bound) | jnp.all(cross < -bound))
 
 
-def _hartley_normalization(points, weights):
-    """The similarity T with T·points centred at the origin, RMS distance √2 (Hartley 1997)."""
+def hartley_normalization(points: Float[Array, "n 2"], weights: Float[Array, " n"]) -> Float[Array, "3 3"]:
+    """The similarity T with T·points centred at the origin, weighted RMS distance √2 (Hartley 1997).
+
+    T = [[s, 0, −s m_x], [0, s, −s m_y], [0, 0, 1]], m the weighted centroid and
+    s = √2 / RMS distance from m (s = 1 where all points coincide). Shared by
+    the DLT here and the fits of `jaxtex/_fit.py` (an internal name, not
+    re-exported by `jaxtex`).
+    """
     wsum = jnp.sum(weights)
     centre = safe_divide(jnp.sum(weights[:, None] * points, axis=0), wsum)
     # (centre[None]: explicit, so that it runs under jax_numpy_rank_promotion="raise")
@@ -396,8 +405,8 @@ def homography_from_points(
     else:
         weights = jnp.asarray(weights, dtype)
         check_shape("weights", weights, (n,))
-    T_src = _hartley_normalization(src, weights)
-    T_dst = _hartley_normalization(dst, weights)
+    T_src = hartley_normalization(src, weights)
+    T_dst = hartley_normalization(dst, weights)
     p = apply_homography(T_src, src)
     q = apply_homography(T_dst, dst)
     ph = jnp.concatenate([p, jnp.ones((n, 1), dtype)], axis=1)

@@ -18,7 +18,7 @@ value, RMS error in pixels, steps, result code).
 parameters δ are O(1) and zero at the start:
 
 - rotations R(ω) = R₀ exp([ω]×), ω ∈ ℝ³ an increment on SO(3) (Rodrigues'
-  formula, `_rotation_exp`);
+  formula, `jaxtex/_rotations.py`);
 - positions c(t) = c₀ + s t, s a length of the problem (the surface's size,
   the camera's distance to the points), so that a unit of t moves the image
   about as much as a unit of ω;
@@ -27,6 +27,7 @@ parameters δ are O(1) and zero at the start:
 and the residuals are divided by the focal length (normalized image
 coordinates), so every Jacobian column is of the same order whatever the
 pixel scale, and Levenberg–Marquardt's isotropic damping treats them alike.
+The steps around the solver are those of every fit (`jaxtex/_least_squares.py`).
 """
 
 import equinox as eqx
@@ -36,46 +37,29 @@ import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._camera import PinholeCamera
-from ._checks import as_shaped, check_option, check_shape, float_dtype
-from ._fit import ROBUST_LOSSES, _polish, _rcond, _report, _result_code, _solver
+from ._checks import as_shaped, check_shape, float_dtype
+from ._least_squares import (
+    OPTIONS_DOC,
+    check_fit_options,
+    default_rcond,
+    fill_docstring,
+    polish,
+    prepare_solver,
+    report,
+    result_code,
+    robust_weighted,
+    solve,
+)
 from ._numerics import safe_divide, safe_sqrt
 from ._projective import homography_from_points
+from ._rotations import nearest_rotation, rotation_exp
 from ._surfaces import Cylinder, Sphere
 
-RESULTS = optx.RESULTS
-
-
-# ------------------------------------------------------------------ rotations
-
-
-def _hat(w):
-    """The cross-product matrix [w]×, [w]× v = w × v."""
-    zero = jnp.zeros_like(w[0])
-    return jnp.stack(
-        [jnp.stack([zero, -w[2], w[1]]), jnp.stack([w[2], zero, -w[0]]), jnp.stack([-w[1], w[0], zero])]
-    )
-
-
-def _rotation_exp(omega: Float[Array, "3"]) -> Float[Array, "3 3"]:
-    """The rotation exp([ω]×) by an angle θ = |ω| about ω/|ω|, by Rodrigues' formula.
-
-        exp([ω]×) = I + A [ω]× + B [ω]×²,   A = sin θ / θ,   B = (1 − cos θ)/θ² = ½ (sin(θ/2) / (θ/2))²
-
-    (Murray, Li & Sastry, *A Mathematical Introduction to Robotic
-    Manipulation*, 1994, eq. 2.14). B in its half-angle form has no
-    cancellation at small θ; below θ² = 10⁻⁴ both are their Taylor series
-    A = 1 − θ²/6 + θ⁴/120, B = ½ − θ²/24 + θ⁴/720 (truncation error < 10⁻¹⁵),
-    selected by a double `where` so that the value and the derivative at
-    ω = 0 (the start of every fit) are exact and finite.
-    """
-    theta2 = omega @ omega
-    small = theta2 < 1e-4
-    theta = jnp.sqrt(jnp.where(small, 1.0, theta2))
-    a = jnp.where(small, 1 - theta2 / 6 + theta2 * theta2 / 120, jnp.sin(theta) / theta)
-    half = jnp.sin(theta / 2) / (theta / 2)
-    b = jnp.where(small, 0.5 - theta2 / 24 + theta2 * theta2 / 720, 0.5 * half * half)
-    K = _hat(omega)
-    return jnp.eye(3, dtype=omega.dtype) + a * K + b * (K @ K)
+# The closed-form starts are scored by Σ wᵢ min(eᵢ², cap) in normalized image
+# coordinates (MSAC): a cap of 1 is an error of a whole focal length, about
+# the field of view, so a point that far (or behind) counts as lost and no
+# more.
+START_ERROR_CAP = 1.0
 
 
 # ------------------------------------------------------------------ the result
@@ -106,12 +90,6 @@ class PoseFit(eqx.Module):
 
 
 # ------------------------------------------------------------- the shared fit
-
-
-def _check_options(robust, max_steps):
-    check_option("robust", robust, tuple(ROBUST_LOSSES))
-    if not (isinstance(max_steps, int) and max_steps >= 1):
-        raise ValueError(f"`max_steps` must be a positive int, got {max_steps!r}.")
 
 
 def _check_points(name, points, pixels, weights, *, dim, minimum, why):
@@ -165,26 +143,21 @@ def _project(camera: PinholeCamera, points):
     return pixels
 
 
-def _solve(
+def _fit_pixels(
     model_pixels, num_params, pixels, weights, focal, *, robust, scale, solver, max_steps, rcond, dtype
 ):
     """Least squares in δ of the residuals (model_pixels(δ) − pixels)/f: (δ, rms px, solution, degenerate)."""
     f = jax.lax.stop_gradient(safe_sqrt(jnp.abs(focal[0] * focal[1])))
     f = jnp.where(f > 0, f, 1.0)
     c2 = (jnp.asarray(scale, dtype) / f) ** 2
-    factor = ROBUST_LOSSES[robust]
     root_w = safe_sqrt(weights)[:, None]
 
     def residuals(delta, args):
-        r = (model_pixels(delta) - pixels) / f
-        if factor is not None:
-            r = r * factor(jnp.sum(r * r, axis=1), c2)[:, None]
-        return (root_w * r).reshape(-1)
+        return robust_weighted((model_pixels(delta) - pixels) / f, root_w, robust, c2)
 
-    delta0 = jnp.zeros((num_params,), dtype)
-    solution = optx.least_squares(residuals, _solver(solver, dtype), delta0, max_steps=max_steps, throw=False)
-    rcond = _rcond(dtype) if rcond is None else rcond
-    delta, degenerate = _polish(residuals, solution.value, rcond)
+    solution = solve(residuals, prepare_solver(solver, dtype), num_params, max_steps=max_steps, dtype=dtype)
+    rcond = default_rcond(dtype, rcond)
+    delta, degenerate = polish(residuals, solution.value, rcond)
 
     e2 = jnp.sum((model_pixels(delta) - pixels) ** 2, axis=1)
     rms = safe_sqrt(safe_divide(jnp.sum(weights * e2), jnp.sum(weights)))
@@ -197,8 +170,8 @@ def _finish(
     """Result code, zeros where undetermined, `throw`; the `PoseFit`."""
     has_weight = jnp.sum(weights) > 0
     rms = jnp.where(finite & has_weight, rms, jnp.inf)
-    result = _result_code(_finite(fitted), solution.result, degenerate, finite)
-    fitted = _report(
+    result = result_code(_finite(fitted), solution.result, degenerate, finite)
+    fitted = report(
         fitted,
         result,
         finite,
@@ -212,16 +185,9 @@ def _finish(
     return PoseFit(rebuild(value, fitted), rms, solution.stats["num_steps"], result)
 
 
-_OPTIONS_DOC = """- `weights`: `(N,)` non-negative weights (0 drops a point); default all 1.
-    - `robust`: `None`, `"huber"` or `"cauchy"` (ρ as in `jaxtex.fit_homography`).
-    - `scale`: the robust loss's scale c, in pixels (about twice the inlier noise).
-    - `solver`: any optimistix least-squares solver (or minimiser); default
-      `optx.LevenbergMarquardt(rtol=√ε, atol=√ε)` of the dtype.
-    - `max_steps`: solver step limit.
-    - `rcond`: the degeneracy threshold on σ_min/σ_max of the Jacobian (default √ε).
-    - `throw`: raise (via `eqx.error_if`, under jit too) instead of returning a failure code."""
+_OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
 
-_OUTCOMES_DOC = """| case                                   | `result`                      | fitted fields |
+    | case                                   | `result`                      | fitted fields |
     | -------------------------------------- | ----------------------------- | ------------- |
     | converged, well determined             | `successful`                  | the fit       |
     | not converged in `max_steps`           | `nonlinear_max_steps_reached` | last step     |
@@ -238,10 +204,7 @@ _OUTCOMES_DOC = """| case                                   | `result`          
     start is held constant)."""
 
 
-def _document(fn):
-    """Fill the shared parts (outcomes table, options) into a fit's docstring."""
-    fn.__doc__ = fn.__doc__.replace("{outcomes}", _OUTCOMES_DOC).replace("{options}", _OPTIONS_DOC)
-    return fn
+_document = fill_docstring(outcomes=_OUTCOMES_DOC, options=OPTIONS_DOC)
 
 
 # ---------------------------------------------------------------- camera pose
@@ -259,7 +222,7 @@ def _pose_from_dlt(points, normalized, weights):
     the sign puts the (weighted) points in front, the scale is the mean
     singular value of its left 3×3 block M, and R is the rotation nearest
     to M, U diag(1, 1, det UVᵀ) Vᵀ from M's SVD (the orthogonal Procrustes
-    solution; H&Z §A4.3 for the nearest orthogonal matrix).
+    solution, `nearest_rotation`).
     """
     dtype = points.dtype
     total = jnp.sum(weights)
@@ -290,19 +253,12 @@ def _pose_from_dlt(points, normalized, weights):
     P = P_normalized @ T
     depth = P[2, :3] @ points.T + P[2, 3]
     P = jnp.where(jnp.sum(weights * jnp.sign(depth)) < 0, -P, P)
-    camera_from_world = _nearest_rotation(P[:, :3])
+    camera_from_world = nearest_rotation(P[:, :3])
     t = safe_divide(P[:, 3], jnp.mean(jnp.linalg.svd(P[:, :3], compute_uv=False)), fallback=0.0)
     R = camera_from_world.T
     return jnp.concatenate([R, -(R @ t)[:, None]], axis=1)
 
 
-
-def _nearest_rotation(M):
-    """The rotation nearest to M in the Frobenius norm: U diag(1, 1, det UVᵀ) Vᵀ from M = U S Vᵀ."""
-    U, _, Vt = jnp.linalg.svd(M)
-    sign = jnp.sign(jnp.linalg.det(U @ Vt))
-    sign = jnp.where(sign == 0, 1.0, sign)
-    return U @ jnp.diag(jnp.stack([jnp.ones_like(sign), jnp.ones_like(sign), sign])) @ Vt
 
 
 def _pose_from_plane(points, normalized, weights):
@@ -315,8 +271,7 @@ def _pose_from_plane(points, normalized, weights):
     the homography H = `homography_from_points(q, x̂)` (oriented: the points
     in front) gives r₁, r₂, t = the columns of H over λ = (|h₁| + |h₂|)/2,
     r₃ = r₁ × r₂, made a rotation (Zhang, "A flexible new technique for
-    camera calibration", PAMI 2000, §3.1; the nearest rotation as in
-    `_pose_from_dlt`).
+    camera calibration", PAMI 2000, §3.1; then `nearest_rotation`).
     """
     total = jnp.sum(weights)
     mean = safe_divide(weights @ points, total)
@@ -326,20 +281,26 @@ def _pose_from_plane(points, normalized, weights):
     H = homography_from_points(d @ E[:2].T, normalized, weights=weights)
     lam = (safe_sqrt(jnp.sum(H[:, 0] ** 2)) + safe_sqrt(jnp.sum(H[:, 1] ** 2))) / 2
     r1, r2 = safe_divide(H[:, 0], lam), safe_divide(H[:, 1], lam)
-    camera_from_plane = _nearest_rotation(jnp.stack([r1, r2, jnp.cross(r1, r2)], axis=1))
+    camera_from_plane = nearest_rotation(jnp.stack([r1, r2, jnp.cross(r1, r2)], axis=1))
     camera_from_world = camera_from_plane @ E
     t = safe_divide(H[:, 2], lam) - camera_from_world @ mean
     R = camera_from_world.T
     return jnp.concatenate([R, -(R @ t)[:, None]], axis=1)
 
 
-def _closed_form_pose(points, normalized, weights):
-    """The better start of `_pose_from_dlt` (general points) and `_pose_from_plane` (a planar target).
+def closed_form_pose(
+    points: Float[Array, "n 3"], normalized: Float[Array, "n 2"], weights: Float[Array, " n"]
+) -> Float[Array, "3 4"]:
+    """`fit_camera_pose`'s start `world_from_camera`: the better of `_pose_from_dlt` and `_pose_from_plane`.
 
-    Each is scored MSAC-style (Torr & Zisserman 2000) by Σ wᵢ min(eᵢ², 1),
-    eᵢ the reprojection error in normalized image coordinates, a point
-    behind counting 1 (a whole field of view): on a plane the DLT is
-    undetermined and scores badly, off a plane the plane's start does.
+    `normalized` are the image points in normalized coordinates K⁻¹x. The
+    DLT serves general points, the plane's homography a planar target. Each
+    is scored MSAC-style (Torr & Zisserman 2000) by Σ wᵢ min(eᵢ², 1)
+    (`START_ERROR_CAP`), eᵢ the reprojection error in normalized image
+    coordinates, a point behind counting 1 (a whole field of view): on a
+    plane the DLT is undetermined and scores badly, off a plane the plane's
+    start does. A documented internal, tested on its own in
+    `tests/test_surface_fit.py`.
     """
 
     def score(pose):
@@ -347,12 +308,65 @@ def _closed_form_pose(points, normalized, weights):
         p = (points - c[None]) @ R  # camera coordinates Rᵀ(X − c), per row
         front = p[:, 2] > 0
         e2 = jnp.sum((safe_divide(p[:, :2], p[:, 2:], where=front[:, None]) - normalized) ** 2, axis=1)
-        e2 = jnp.where(front & jnp.isfinite(e2), jnp.minimum(e2, 1.0), 1.0)
+        e2 = jnp.where(front & jnp.isfinite(e2), jnp.minimum(e2, START_ERROR_CAP), START_ERROR_CAP)
         return jnp.where(jnp.all(jnp.isfinite(pose)), jnp.sum(weights * e2), jnp.inf)
 
     general = _pose_from_dlt(points, normalized, weights)
     planar = _pose_from_plane(points, normalized, weights)
     return jnp.where(score(planar) < score(general), planar, general)
+
+
+class _PoseChart(eqx.Module):
+    """world_from_camera(δ) = [R₀ exp([ω]×) | c₀ + D t], δ = (ω, t): the camera's chart around a start.
+
+    D is the weighted RMS distance of the points from c₀, so a unit of t
+    moves the image about as much as a unit of ω.
+    """
+
+    R0: Array
+    c0: Array
+    D: Array
+
+    def pose(self, delta) -> Array:
+        R = self.R0 @ rotation_exp(delta[:3])
+        return jnp.concatenate([R, (self.c0 + self.D * delta[3:])[:, None]], axis=1)
+
+    def camera(self, delta, focal, principal) -> PinholeCamera:
+        return PinholeCamera(focal, principal, self.pose(delta))
+
+
+def _checked_pose_inputs(points, pixels, camera, weights, init):
+    """Shapes, types and the dtype (trace time): `(points, pixels, weights, init, dtype)`."""
+    minimum, why = (3, "a pose has 6 degrees of freedom") if init is not None else (
+        6,
+        "the closed-form start is a DLT; pass `init` for fewer",
+    )
+    points, pixels, weights = _check_points(
+        "points", points, pixels, weights, dim=3, minimum=minimum, why=why
+    )
+    if not isinstance(camera, PinholeCamera):
+        raise TypeError(f"`camera` must be a jaxtex.PinholeCamera, got {type(camera).__name__}.")
+    arrays = [points, pixels, camera.focal, camera.principal]
+    arrays += [a for a in (weights, init) if a is not None]
+    dtype = float_dtype(*arrays)
+    if init is not None:
+        init = as_shaped("init", init, (3, 4))
+    return points, pixels, weights, init, dtype
+
+
+def _pose_chart(points, pixels, weights, focal, principal, init) -> _PoseChart:
+    """The chart centred on `init`, or on the closed-form start; held constant under autodiff."""
+    if init is None:
+        normalized = safe_divide(pixels - principal[None], focal[None])
+        init = closed_form_pose(points, normalized, weights)
+        finite_start = jnp.all(jnp.isfinite(init))
+        init = jnp.where(finite_start, init, jnp.eye(3, 4, dtype=points.dtype))
+    init = jax.lax.stop_gradient(init)
+    R0, c0 = init[:, :3], init[:, 3]
+    d2 = jnp.sum((points - c0[None]) ** 2, axis=1)
+    D = jax.lax.stop_gradient(safe_sqrt(safe_divide(weights @ d2, jnp.sum(weights))))
+    return _PoseChart(R0, c0, jnp.where(D > 0, D, 1.0))
+
 
 @_document
 def fit_camera_pose(
@@ -372,100 +386,49 @@ def fit_camera_pose(
     """Fit a camera's pose to 3-D/2-D correspondences (resection with known intrinsics).
 
     Minimizes the reprojection error over the pose `world_from_camera = [R | c]`
-    (Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., §7.2, the
-    "gold standard" geometric error; OpenCV's `solvePnP` refines with the
-    same Levenberg–Marquardt):
+    (Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., §7.2, the "gold
+    standard" geometric error; OpenCV's `solvePnP` refines with the same
+    Levenberg–Marquardt):
 
         min_{R, c} Σᵢ wᵢ ρ(|π(Rᵀ(Xᵢ − c)) − xᵢ|²),   π(X, Y, Z) = (f_x X/Z + c_x, f_y Y/Z + c_y),
 
-    with the focal lengths and principal point of `camera` (its pose is
-    ignored). Parametrized as R = R₀ exp([ω]×), c = c₀ + D t around the
-    start (D the RMS distance of the points from c₀), 6 parameters; see the
-    module docstring.
-
-    Start: `init` if given; else a closed form from N ≥ 6 points, the better
-    (by reprojection error) of the calibrated DLT (`_pose_from_dlt`: linear
-    in [R | t] on normalized image coordinates, then the nearest rotation;
-    for points in general position) and the decomposed homography of the
-    points' plane (`_pose_from_plane`, Zhang 2000; for a planar target such
-    as a chessboard). The 6 degrees of freedom are determined by ≥ 3
-    non-collinear points (up to the finitely many P3P solutions: the fit is
-    local, so the start decides which one is found); collinear or repeated
+    with the intrinsics of `camera` (its pose is ignored), in the chart
+    R = R₀ exp([ω]×), c = c₀ + D t (D the RMS distance of the points from c₀).
+    Start: `init`; else a closed form from N ≥ 6 points, the better of the
+    calibrated DLT (general points) and the decomposed homography of the
+    points' plane (Zhang 2000; a planar target such as a chessboard). ≥ 3
+    non-collinear points determine the pose (up to the finitely many P3P
+    solutions: the fit is local, the start decides); collinear or repeated
     points are `singular`.
-
-    Outcomes (`result`, all under jit and vmap):
 
     {outcomes}
 
     **Arguments:**
     - `points`: `(N, 3)` world points, N ≥ 3 (N ≥ 6 without `init`; trace-time checks).
-    - `pixels`: `(N, 2)` their observed pixels `(x, y)`.
-    - `camera`: a `jaxtex.PinholeCamera` giving the intrinsics.
+    - `pixels`: `(N, 2)` their observed pixels `(x, y)`; `camera`: a `jaxtex.PinholeCamera` (the intrinsics).
     - `init`: `(3, 4)` starting `world_from_camera` `[R | c]`, R a rotation.
     {options}
 
-    **Returns:** a `jaxtex.PoseFit` whose `value` is `camera` with the fitted
-    `world_from_camera`.
+    **Returns:** a `jaxtex.PoseFit` whose `value` is `camera` with the fitted `world_from_camera`.
     """
     fn = "fit_camera_pose"
-    _check_options(robust, max_steps)
-    minimum, why = (3, "a pose has 6 degrees of freedom") if init is not None else (
-        6,
-        "the closed-form start is a DLT; pass `init` for fewer",
-    )
-    points, pixels, weights = _check_points(
-        "points", points, pixels, weights, dim=3, minimum=minimum, why=why
-    )
-    if not isinstance(camera, PinholeCamera):
-        raise TypeError(f"`camera` must be a jaxtex.PinholeCamera, got {type(camera).__name__}.")
-    arrays = [points, pixels, camera.focal, camera.principal]
-    arrays += [a for a in (weights, init) if a is not None]
-    dtype = float_dtype(*arrays)
-    intrinsics = (camera.focal, camera.principal)
-    if init is not None:
-        init = as_shaped("init", init, (3, 4))
+    max_steps = check_fit_options(robust, max_steps)
+    points, pixels, weights, init, dtype = _checked_pose_inputs(points, pixels, camera, weights, init)
     points, pixels, weights, (focal, principal), init, finite = _prepare(
-        points, pixels, weights, intrinsics, init, dtype, fn
+        points, pixels, weights, (camera.focal, camera.principal), init, dtype, fn
     )
-
-    if init is None:
-        normalized = safe_divide(pixels - principal[None], focal[None])
-        init = _closed_form_pose(points, normalized, weights)
-        finite_start = jnp.all(jnp.isfinite(init))
-        init = jnp.where(finite_start, init, jnp.eye(3, 4, dtype=dtype))
-    init = jax.lax.stop_gradient(init)
-    R0, c0 = init[:, :3], init[:, 3]
-    d2 = jnp.sum((points - c0[None]) ** 2, axis=1)
-    D = jax.lax.stop_gradient(safe_sqrt(safe_divide(weights @ d2, jnp.sum(weights))))
-    D = jnp.where(D > 0, D, 1.0)
-
-    def pose(delta):
-        R = R0 @ _rotation_exp(delta[:3])
-        return jnp.concatenate([R, (c0 + D * delta[3:])[:, None]], axis=1)
-
-    def model_pixels(delta):
-        return _project(PinholeCamera(focal, principal, pose(delta)), points)
-
-    delta, rms, solution, degenerate = _solve(
-        model_pixels, 6, pixels, weights, focal,
+    chart = _pose_chart(points, pixels, weights, focal, principal, init)
+    delta, rms, solution, degenerate = _fit_pixels(
+        lambda delta: _project(chart.camera(delta, focal, principal), points), 6, pixels, weights, focal,
         robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
     )  # fmt: skip
-    value = PinholeCamera(focal, principal, pose(delta))
+    value = chart.camera(delta, focal, principal)
     return _finish(
-        fn,
-        value,
-        value.world_from_camera,
-        lambda v, fitted: PinholeCamera(v.focal, v.principal, fitted),
-        rms,
-        solution,
-        degenerate,
-        finite,
-        weights,
-        throw=throw,
-        max_steps=max_steps,
+        fn, value, value.world_from_camera, lambda v, fitted: PinholeCamera(v.focal, v.principal, fitted),
+        rms, solution, degenerate, finite, weights, throw=throw, max_steps=max_steps,
         undetermined="the correspondences do not determine a pose (fewer than three non-collinear points "
         "with positive weight).",
-    )
+    )  # fmt: skip
 
 
 # ------------------------------------------------------------------- surfaces
@@ -479,7 +442,7 @@ def _fit_surface(
     Checks first (trace time): the options, N ≥ `minimum` points, `init` a `kind`, the camera.
     """
     robust, scale, solver, max_steps, rcond, throw = options
-    _check_options(robust, max_steps)
+    max_steps = check_fit_options(robust, max_steps)
     uv, pixels, weights = _check_points("uv", uv, pixels, weights, dim=2, minimum=minimum,
                                         why=f"{num_params} parameters")  # fmt: skip
     if not isinstance(init, kind):
@@ -503,7 +466,7 @@ def _fit_surface(
         surface = build(init, delta, s)
         return _project(camera, jax.vmap(surface.point)(uv))
 
-    delta, rms, solution, degenerate = _solve(
+    delta, rms, solution, degenerate = _fit_pixels(
         model_pixels, num_params, pixels, weights, camera.focal,
         robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
     )  # fmt: skip
@@ -525,12 +488,12 @@ def _build_cylinder(init, delta, s):
         init.center + s * delta[3:6],
         init.radius * jnp.exp(delta[6]),
         init.height,
-        init.world_from_local @ _rotation_exp(delta[:3]),
+        init.world_from_local @ rotation_exp(delta[:3]),
     )
 
 
 def _build_sphere(init, delta, s):
-    return Sphere(init.center + s * delta[3:6], init.radius, init.world_from_local @ _rotation_exp(delta[:3]))
+    return Sphere(init.center + s * delta[3:6], init.radius, init.world_from_local @ rotation_exp(delta[:3]))
 
 
 @_document
@@ -569,8 +532,6 @@ def fit_cylinder(
     returns), all at one u (a line on the surface), repeated points, fewer
     than 4 points with positive weight. The fit is local: `init` must be
     near enough for the points to be on the visible side of the start.
-
-    Outcomes (`result`, all under jit and vmap):
 
     {outcomes}
 
@@ -631,8 +592,6 @@ def fit_sphere(
 
     Undetermined (`singular`): all points at one uv, or fewer than 3
     distinct ones with positive weight.
-
-    Outcomes (`result`, all under jit and vmap):
 
     {outcomes}
 

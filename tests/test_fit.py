@@ -24,7 +24,8 @@ import torch
 from helpers import assert_dtype, assert_grad_matches_fd, assert_vmap_matches_loop
 
 import jaxtex
-from jaxtex._fit import _base_from_level
+# A documented internal: the pyramid-level map of `align_images`, tested on its own.
+from jaxtex._alignment import base_from_level
 
 RESULTS = optx.RESULTS
 N = 40
@@ -186,7 +187,7 @@ def test_vmap_over_problems_matches_a_loop():
 
     assert_vmap_matches_loop(one, src, dst, weights, rtol=2e-4, atol=2e-4)
     batched = jax.vmap(one)(src, dst, weights)  # the same batched program, from the cache
-    assert batched.H.shape == (3, 3, 3) and batched.result._value.shape == (3,)
+    assert batched.H.shape == (3, 3, 3) and (batched.result == RESULTS.successful).shape == (3,)
     assert bool(jnp.all(batched.result == RESULTS.successful))
 
 
@@ -353,7 +354,7 @@ def test_structural_mistakes_raise_at_trace_time():
 def test_base_from_level_is_the_pixel_centre_rule():
     # Exact halving: level-k pixel x is centred at (x + ½)·2^k − ½ of level 0.
     for k in (1, 2, 3):
-        S = np.asarray(_base_from_level((96, 112), (96 // 2**k, 112 // 2**k)))
+        S = np.asarray(base_from_level((96, 112), (96 // 2**k, 112 // 2**k)))
         c = 2**k
         np.testing.assert_allclose(S, [[c, 0, (c - 1) / 2], [0, c, (c - 1) / 2], [0, 0, 1]], atol=1e-12)
 
@@ -380,14 +381,14 @@ def test_base_from_level_matches_build_mipmap(shape):
     mip = jax.jit(jaxtex.build_mipmap)(jnp.asarray(fine))
     shapes = mip.shapes
     for k in range(1, len(shapes)):
-        S = np.asarray(_base_from_level(shapes[k - 1], shapes[k]))
+        S = np.asarray(base_from_level(shapes[k - 1], shapes[k]))
         A_y = _box_weights(shapes[k - 1][0], shapes[k][0], S[1, 1], S[1, 2])
         A_x = _box_weights(shapes[k - 1][1], shapes[k][1], S[0, 0], S[0, 2])
         expected = A_y @ np.asarray(mip.level(k - 1))[..., 0] @ A_x.T
         np.testing.assert_allclose(np.asarray(mip.level(k))[..., 0], expected, atol=1e-12)
         np.testing.assert_allclose(
-            _base_from_level(shapes[0], shapes[k]),
-            _base_from_level(shapes[0], shapes[k - 1]) @ _base_from_level(shapes[k - 1], shapes[k]),
+            base_from_level(shapes[0], shapes[k]),
+            base_from_level(shapes[0], shapes[k - 1]) @ base_from_level(shapes[k - 1], shapes[k]),
             atol=1e-12,
         )
 
@@ -403,7 +404,7 @@ def _camera_pair():
     Gaussian of one output pixel first: the aligner's bilinear resampling
     of an aliased 4×-downscaled photo otherwise shifts the optimum by
     ~0.2 px. Full resolution X and output pixels x relate by
-    X = 4x + 1.5 (`_base_from_level`), so a map M of output pixels is
+    X = 4x + 1.5 (`base_from_level`), so a map M of output pixels is
     S M S⁻¹ at full resolution.
     """
     photo = skimage.filters.gaussian(skimage.data.camera().astype(np.float64) / 255, sigma=4)
@@ -411,7 +412,7 @@ def _camera_pair():
     corners = np.array([[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]], np.float64)
     moved = corners + np.array([[2.0, -1.5], [-1.0, 2.0], [1.5, 1.0], [-2.0, -1.0]])
     template_from_image = np.asarray(jaxtex.quad_to_quad(moved, corners), np.float64)
-    S = np.asarray(_base_from_level((512, 512), (128, 128)), np.float64)
+    S = np.asarray(base_from_level((512, 512), (128, 128)), np.float64)
     crop = np.array([[1.0, 0, ox], [0, 1, oy], [0, 0, 1]])
 
     def render(photo_from_out):

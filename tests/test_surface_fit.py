@@ -25,7 +25,9 @@ from helpers import (
 )
 
 import jaxtex
-from jaxtex._surface_fit import _closed_form_pose, _rotation_exp
+# Documented internals, tested on their own: the rotation chart and the closed-form start.
+from jaxtex._rotations import rotation_exp
+from jaxtex._surface_fit import closed_form_pose
 
 RESULTS = optx.RESULTS
 N = 24
@@ -159,8 +161,8 @@ def assert_no_nan(tree):
 # -------------------------------------------------------------- the rotation chart
 
 
-_exp = jax.jit(_rotation_exp)
-_exp_jacobian = jax.jit(jax.jacfwd(_rotation_exp))
+_exp = jax.jit(rotation_exp)
+_exp_jacobian = jax.jit(jax.jacfwd(rotation_exp))
 
 
 def test_rotation_exp_is_rodrigues_and_smooth_at_zero():
@@ -318,7 +320,7 @@ def test_vmap_over_problems_matches_a_loop():
     assert bool(jnp.all(batched.result == RESULTS.successful))
 
 
-_closed_form = jax.jit(_closed_form_pose)
+_closed_form = jax.jit(closed_form_pose)
 
 
 def test_closed_form_start_and_eager_matches_jit():

@@ -1,0 +1,268 @@
+"""What the nonlinear least-squares fits share: solver set-up, robust losses, the polish, result codes.
+
+`jaxtex.fit_homography`, `jaxtex.align_images`, `jaxtex.fit_camera_pose`,
+`jaxtex.fit_cylinder` and `jaxtex.fit_sphere` all run the same five steps
+(an internal module, as optimistix's `optimistix/internal`; plain names, not
+re-exported by `jaxtex`):
+
+1. `check_fit_options`: the options, at trace time;
+2. residuals in a chart centred on a start, weighted and robustified by
+   `robust_weighted`;
+3. `solve`: `optimistix.least_squares` with the solver of `prepare_solver`;
+4. `polish`: one truncated Gauss–Newton step, and whether the data determine
+   the fit at all;
+5. `result_code` and `report`: the outcome, zeros where nothing was
+   determined, and with `throw=True` the error of each failure.
+
+The solver fix `StopWhenStalled` reads optimistix's Gauss–Newton state
+(`y_eval`, `num_steps_since_acceptance`), which optimistix does not document:
+`pyproject.toml` pins optimistix to the minor version this was tested with.
+"""
+
+from collections.abc import Callable
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+
+from ._checks import check_option, check_positive_int
+from ._numerics import safe_divide
+
+RESULTS = optx.RESULTS
+
+# Below t = s/c² = 10⁻³ the Cauchy factor log(1 + t)/t is its Taylor series
+# 1 − t/2 + t²/3, whose truncation error t³/4 < 3·10⁻¹⁰ is below float32's ε
+# and whose value has no 0/0 at t = 0.
+CAUCHY_SERIES_BELOW = 1e-3
+
+
+# ------------------------------------------------------------ solver set-up
+
+
+def default_tolerance(dtype) -> float:
+    """Default rtol = atol of the solver: √ε (3e-4 in float32, 1.5e-8 in float64).
+
+    In a fit's chart the parameters are O(1), so the solver stops once a step
+    moves the fit by about √ε relative; the Gauss–Newton step of `polish`
+    then finishes the job (quadratically, on small residuals). Tighter
+    tolerances only add steps that float32 rounding rejects:
+    Levenberg–Marquardt then shrinks its trust region until the step
+    vanishes — and under `vmap` every problem waits for the slowest.
+    """
+    return float(jnp.finfo(dtype).eps) ** 0.5
+
+
+def default_rcond(dtype, rcond: float | None = None) -> float:
+    """`rcond` if given, else the default degeneracy threshold √ε on σ_min/σ_max of a fit's Jacobian.
+
+    Beyond √ε half the digits of the fitted value are noise.
+    """
+    return float(jnp.finfo(dtype).eps) ** 0.5 if rcond is None else rcond
+
+
+class TypedTrustRegion(optx.AbstractSearch):
+    """`optx.ClassicalTrustRegion` with its step size in the dtype of y.
+
+    Workaround: optimistix 0.1.0 starts the trust region at `jnp.array(1.0)`,
+    float64 when x64 is on, so Levenberg–Marquardt on a float32 y builds a
+    damped operator of mixed dtypes and lineax refuses it.
+    """
+
+    inner: optx.ClassicalTrustRegion
+
+    def init(self, y, f_info_struct):
+        state = self.inner.init(y, f_info_struct)
+        return jax.tree_util.tree_map(lambda s: s.astype(y.dtype), state)
+
+    def step(self, first_step, y, y_eval, f_info, f_eval_info, state):
+        return self.inner.step(first_step, y, y_eval, f_info, f_eval_info, state)
+
+
+class StopWhenStalled(optx.AbstractLeastSquaresSolver):
+    """A Gauss–Newton-family solver that also stops when a rejected step leaves a step below tolerance.
+
+    optimistix tests convergence only on accepted steps. At the rounding
+    floor of float32 the actual reduction of a tiny step is noise, steps get
+    rejected, and the trust region shrinks until the step vanishes (about a
+    dozen steps; under `vmap` every problem waits for it). The step proposed
+    after a rejection is already below the Cauchy tolerance there
+    (|Δy| < atol + rtol·|y| componentwise), so accepting it would have ended
+    the solve: stop instead. Far from the solution rejected steps are large
+    and the solver goes on as before.
+
+    Reads the Gauss–Newton state's `y_eval` and `num_steps_since_acceptance`
+    (optimistix 0.1, pinned in `pyproject.toml`).
+    """
+
+    inner: optx.AbstractGaussNewton
+
+    @property
+    def rtol(self):
+        return self.inner.rtol
+
+    @property
+    def atol(self):
+        return self.inner.atol
+
+    @property
+    def norm(self):
+        return self.inner.norm
+
+    def init(self, fn, y, args, options, f_struct, aux_struct, tags):
+        return self.inner.init(fn, y, args, options, f_struct, aux_struct, tags)
+
+    def step(self, fn, y, args, options, state, tags):
+        return self.inner.step(fn, y, args, options, state, tags)
+
+    def terminate(self, fn, y, args, options, state, tags):
+        done, result = self.inner.terminate(fn, y, args, options, state, tags)
+        proposed = state.y_eval - y
+        small = jnp.all(jnp.abs(proposed) < self.atol + self.rtol * jnp.abs(y))
+        return done | ((state.num_steps_since_acceptance > 0) & small), result
+
+    def postprocess(self, fn, y, aux, args, options, state, tags, result):
+        return self.inner.postprocess(fn, y, aux, args, options, state, tags, result)
+
+
+def prepare_solver(solver, dtype):
+    """The solver to use: the default Levenberg–Marquardt, with the two fixes above for Gauss–Newton types."""
+    if solver is None:
+        tol = default_tolerance(dtype)
+        solver = optx.LevenbergMarquardt(rtol=tol, atol=tol)
+    if isinstance(getattr(solver, "search", None), optx.ClassicalTrustRegion):
+        solver = eqx.tree_at(lambda s: s.search, solver, TypedTrustRegion(solver.search))
+    if isinstance(solver, optx.AbstractGaussNewton):
+        solver = StopWhenStalled(solver)
+    return solver
+
+
+def check_fit_options(robust, max_steps) -> int:
+    """Trace-time checks of the options every fit takes; returns `max_steps` as an int."""
+    check_option("robust", robust, tuple(ROBUST_LOSSES))
+    return check_positive_int("max_steps", max_steps)
+
+
+def solve(residuals, solver, num_params, *, max_steps, dtype) -> optx.Solution:
+    """`optimistix.least_squares` of `residuals(δ, args)` from δ = 0 (the chart's centre), never throwing."""
+    delta0 = jnp.zeros((num_params,), dtype)
+    return optx.least_squares(residuals, solver, delta0, max_steps=max_steps, throw=False)
+
+
+# ------------------------------------------------------- robust losses as data
+
+
+def huber_factor(s, c2):
+    """√(ρ(s)/s) for Huber's ρ(s) = s (s ≤ c²), 2c√s − c² (s > c²); s the squared error."""
+    far = s > c2
+    e = jnp.sqrt(jnp.where(far, s, 1.0))
+    c = jnp.sqrt(c2)
+    return jnp.where(far, jnp.sqrt(jnp.where(far, 2 * c * e - c2, 1.0)) / e, 1.0)
+
+
+def cauchy_factor(s, c2):
+    """√(ρ(s)/s) for Cauchy's ρ(s) = c² log(1 + s/c²), with its Taylor series 1 − t/2 + t²/3 near 0."""
+    t = s / c2
+    small = t < CAUCHY_SERIES_BELOW
+    t_safe = jnp.where(small, 1.0, t)
+    ratio = jnp.where(small, 1 - t / 2 + t * t / 3, jnp.log1p(t_safe) / t_safe)
+    return jnp.sqrt(ratio)
+
+
+# robust name → √(ρ(s)/s): multiplying a residual vector of squared norm s by
+# it makes its squared norm ρ(s) (Triggs et al. 2000, "Bundle adjustment — a
+# modern synthesis", §4.3). The exact gradient of Σρ; the Gauss–Newton
+# Hessian is that of the transformed residuals.
+ROBUST_LOSSES: dict[str | None, Callable | None] = {
+    None: None,
+    "huber": huber_factor,
+    "cauchy": cauchy_factor,
+}
+
+
+def robust_weighted(r, root_w, robust, c2):
+    """The residual vector: per-point residuals `(n, k)` robustified by ρ (scale² `c2`), times √w, flat."""
+    factor = ROBUST_LOSSES[robust]
+    if factor is not None:
+        r = r * factor(jnp.sum(r * r, axis=1), c2)[:, None]
+    return (root_w * r).reshape(-1)
+
+
+# ---------------------------------------------------------- the end of a fit
+
+
+def polish(residuals, delta, rcond, floor=0.0):
+    """One truncated Gauss–Newton step from the solver's end point, and whether J is rank deficient.
+
+    Levenberg–Marquardt's damping λI suppresses steps along directions whose
+    singular value is ≪ √λ, so on an ill-conditioned (nearly degenerate)
+    problem its step-size test can stop early along them. The Gauss–Newton
+    step δ ← δ − J⁺ r, with J⁺ from the SVD of J truncated at `rcond`, is
+    zero at a true minimum (Jᵀ r = 0) and finishes those directions
+    otherwise; it is kept only if it lowers the loss. Degenerate: σ_min ≤
+    rcond · σ_max (also for J = 0), or σ_max ≤ `floor` (a Jacobian of
+    rounding noise, e.g. the photometric one of a constant image). The SVD
+    is outside autodiff (its derivative is undefined at repeated singular
+    values): the step corrects a converged value, whose derivative
+    optimistix's implicit adjoint already gives.
+    """
+    J = jax.lax.stop_gradient(jax.jacfwd(residuals)(delta, None))
+    r = jax.lax.stop_gradient(residuals(delta, None))
+    U, s, Vt = jnp.linalg.svd(J, full_matrices=False)
+    degenerate = ~(s[-1] > rcond * s[0]) | ~(s[0] > floor)
+    keep = s > rcond * s[0]
+    coefficients = safe_divide(U.T @ r, s, where=keep)
+    polished = delta - Vt.T @ coefficients
+    better = jnp.sum(residuals(polished, None) ** 2) < jnp.sum(r * r)
+    return jnp.where(better & jnp.all(jnp.isfinite(polished)), polished, delta), degenerate
+
+
+def result_code(value_finite, solver_result, degenerate, finite):
+    """The fit's code: bad input first, then an undetermined fit, a non-finite value, else the solver's."""
+    result = RESULTS.where(value_finite, solver_result, RESULTS.nonfinite)
+    result = RESULTS.where(degenerate, RESULTS.singular, result)
+    return RESULTS.where(finite, result, RESULTS.nonfinite_input)
+
+
+def report(fitted, result, finite, degenerate, *, throw, nonfinite, undetermined, not_converged, failed):
+    """Zeros where the data gave no fit; with `throw`, the error for each failure.
+
+    `fitted` is the fitted value: a homography, or any pytree of arrays (the
+    fitted fields of a pose), every leaf of which becomes zeros. The four
+    keyword messages are those of `eqx.error_if` for non-finite input, an
+    undetermined fit, `max_steps` reached and any other solver failure.
+    """
+    nothing = (result == RESULTS.singular) | (result == RESULTS.nonfinite_input)
+    fitted = jax.tree_util.tree_map(lambda x: jnp.where(nothing, jnp.zeros_like(x), x), fitted)
+    if throw:
+        fitted = eqx.error_if(fitted, ~finite, nonfinite)
+        fitted = eqx.error_if(fitted, finite & degenerate, undetermined)
+        fitted = eqx.error_if(fitted, result == RESULTS.nonlinear_max_steps_reached, not_converged)
+        fitted = eqx.error_if(fitted, result != RESULTS.successful, failed)
+    return fitted
+
+
+# ------------------------------------------------------ shared documentation
+
+OPTIONS_DOC = """- `weights`: `(N,)` non-negative weights (0 drops a point); default all 1.
+    - `robust`: `None`, `"huber"` or `"cauchy"` (ρ as in `jaxtex.fit_homography`).
+    - `scale`: the robust loss's scale c, in pixels (about twice the inlier noise).
+    - `solver`: any optimistix least-squares solver (or minimiser); default
+      `optx.LevenbergMarquardt(rtol=√ε, atol=√ε)` of the dtype. Pass one with
+      `verbose=True` to watch a long fit.
+    - `max_steps`: solver step limit.
+    - `rcond`: the degeneracy threshold on σ_min/σ_max of the Jacobian (default √ε).
+    - `throw`: raise (via `eqx.error_if`, under jit too) instead of returning a failure code."""
+
+
+def fill_docstring(**fragments):
+    """A decorator putting shared fragments into a fit's docstring: `{name}` ↦ `fragments[name]`."""
+
+    def fill(fn):
+        doc = fn.__doc__
+        for name, text in fragments.items():
+            doc = doc.replace("{" + name + "}", text)
+        fn.__doc__ = doc
+        return fn
+
+    return fill
