@@ -13,6 +13,11 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import float_dtype
 
+# The two segments of the sRGB transfer function meet at these values
+# (IEC 61966-2-1): encoded 0.04045 is linear 0.04045 / 12.92 = 0.0031308.
+SRGB_LINEAR_SEGMENT_BELOW = 0.04045  # encoded
+LINEAR_SEGMENT_BELOW = 0.0031308  # linear
+
 
 def srgb_to_linear(srgb: Float[ArrayLike, "*shape"]) -> Float[Array, "*shape"]:
     """Decode sRGB values in [0, 1] to linear intensity.
@@ -22,7 +27,7 @@ def srgb_to_linear(srgb: Float[ArrayLike, "*shape"]) -> Float[Array, "*shape"]:
     """
     c = jnp.asarray(srgb)
     float_dtype(c)
-    curved = c > 0.04045
+    curved = c > SRGB_LINEAR_SEGMENT_BELOW
     base = jnp.where(curved, (c + 0.055) / 1.055, 1.0)
     return jnp.where(curved, base**2.4, c / 12.92)
 
@@ -34,8 +39,8 @@ def linear_to_srgb(linear: Float[ArrayLike, "*shape"]) -> Float[Array, "*shape"]
     double-`where` keeps the gradient finite at and below 0, where the power
     has an infinite slope.
     """
-    l = jnp.asarray(linear)
-    float_dtype(l)
-    curved = l > 0.0031308
-    base = jnp.where(curved, l, 1.0)
-    return jnp.where(curved, 1.055 * base ** (1 / 2.4) - 0.055, 12.92 * l)
+    x = jnp.asarray(linear)
+    float_dtype(x)
+    curved = x > LINEAR_SEGMENT_BELOW
+    base = jnp.where(curved, x, 1.0)
+    return jnp.where(curved, 1.055 * base ** (1 / 2.4) - 0.055, 12.92 * x)

@@ -12,6 +12,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import as_shaped
+from ._deprecation import renamed_arguments
 from ._numerics import safe_divide, safe_norm, safe_normalize
 from ._sampling import sample
 
@@ -57,25 +58,28 @@ def phong(
     light_intensity = as_shaped("light_intensity", light_intensity, (to_lights.shape[0], None))
     n = safe_normalize(normal)
     v = safe_normalize(to_viewer)
-    l = safe_normalize(to_lights)
-    n_dot_l = l @ n
+    ls = safe_normalize(to_lights)  # L̂_i, one per row
+    n_dot_l = ls @ n
     channels = (light_intensity.shape[1],)
     k_a, ambient, k_d = (jnp.broadcast_to(jnp.asarray(k), channels) for k in (k_a, ambient, k_d))
     reflected = jnp.maximum(n_dot_l, 0.0)[:, None] * k_d[None, :]
     if k_s is not None:
-        r = 2 * n_dot_l[:, None] * n[None, :] - l
+        r = 2 * n_dot_l[:, None] * n[None, :] - ls
         specular = jnp.where(n_dot_l > 0, _positive_power(r @ v, shininess), 0.0)
         reflected = reflected + specular[:, None] * jnp.broadcast_to(jnp.asarray(k_s), channels)[None, :]
     return k_a * ambient + jnp.sum(light_intensity * reflected, axis=0)
 
 
+@renamed_arguments(height="height_field")
 def height_gradient(
-    height: Float[ArrayLike, "H W 1"] | Callable[[Float[Array, "2"]], Float[Array, ""]],
+    height_field: Float[ArrayLike, "H W 1"] | Callable[[Float[Array, "2"]], Float[Array, ""]],
     uv: Float[ArrayLike, "2"],
     *,
     wrap: str = "repeat",
 ) -> tuple[Float[Array, ""], Float[Array, ""]]:
     """(B_u, B_v) = (∂B/∂u, ∂B/∂v) of a height field B at uv, per unit uv.
+
+    `height_field` is B sampled or analytic:
 
     - A height texture `(H, W, 1)`: central differences of its bilinear
       reconstruction one texel apart, B_u = (B(u + Δ) − B(u − Δ)) / 2Δ,
@@ -84,16 +88,16 @@ def height_gradient(
     - A function uv ↦ B: its exact gradient by autodiff.
     """
     uv = as_shaped("uv", uv, (2,))
-    if callable(height):
-        g = jax.grad(height)(uv)
+    if callable(height_field):
+        g = jax.grad(height_field)(uv)
         return g[0], g[1]
-    height = as_shaped("height", height, (None, None, 1))
-    h, w = height.shape[:2]
-    du = jnp.array([1 / w, 0], uv.dtype)
-    dv = jnp.array([0, 1 / h], uv.dtype)
+    height_field = as_shaped("height_field", height_field, (None, None, 1))
+    rows, cols = height_field.shape[:2]
+    du = jnp.array([1 / cols, 0], uv.dtype)
+    dv = jnp.array([0, 1 / rows], uv.dtype)
     taps = jnp.stack([uv + du, uv - du, uv + dv, uv - dv])
-    b = sample(height, taps, filter="bilinear", wrap=wrap)[:, 0]
-    return (b[0] - b[1]) * (w / 2), (b[2] - b[3]) * (h / 2)
+    b = sample(height_field, taps, filter="bilinear", wrap=wrap)[:, 0]
+    return (b[0] - b[1]) * (cols / 2), (b[2] - b[3]) * (rows / 2)
 
 
 def bump_normal(

@@ -157,6 +157,8 @@ class Cylinder(AbstractSurface):
     """An open cylinder (no caps) of `radius` and `height`, centred at `center`, axis local z.
 
     P(u, v) = center + R (r cos φ, r sin φ, h (½ − v)),  φ = 2πu.
+    `height` is the cylinder's extent h along its axis (the label's length
+    for `jaxtex.fit_cylinder`), not a displacement's height field.
     """
 
     center: Float[Array, "3"] = eqx.field(converter=as_float_array)

@@ -150,7 +150,7 @@ def test_project_of_ray_point_round_trips(camera, offsets, depth):
     pixel = offsets + np.array([WIDTH / 2, HEIGHT / 2])
     origin, direction = rays(camera, pixel)
     np.testing.assert_allclose(np.linalg.norm(direction, axis=1), 1.0, atol=1e-14)
-    np.testing.assert_allclose(origin, np.broadcast_to(camera.centre, (N, 3)), atol=0)
+    np.testing.assert_allclose(origin, np.broadcast_to(camera.center, (N, 3)), atol=0)
     back, front = projects(camera, origin + depth[:, None] * direction)
     assert np.all(front)
     np.testing.assert_allclose(back, pixel, atol=1e-8)
@@ -301,3 +301,13 @@ def test_look_at_refuses_a_view_along_up():
     # A tilted view with the same up is fine.
     camera = jaxtex.PinholeCamera.look_at([0.0, -1.0, 5.0], [0.0, 0.0, 0.0], (4, 6))
     assert bool(jnp.all(jnp.isfinite(camera.world_from_camera)))
+
+
+def test_center_is_the_pose_translation_and_centre_is_its_deprecated_alias():
+    # `center` is the spelling of `Sphere.center` and `Cylinder.center`; the
+    # old `centre` still works for one release, with a DeprecationWarning.
+    camera = jaxtex.PinholeCamera(np.ones(2), np.ones(2), np.array(CAMERA.world_from_camera))
+    np.testing.assert_array_equal(camera.center, np.asarray(camera.world_from_camera)[:, 3])
+    with pytest.warns(DeprecationWarning, match=r"PinholeCamera\.centre.*PinholeCamera\.center"):
+        old = camera.centre
+    np.testing.assert_array_equal(old, camera.center)

@@ -346,3 +346,36 @@ def test_float32_in_float32_out():
     t, hit = out.pop("intersect")
     assert hit.dtype == bool and bool(hit)
     assert_dtype((out, t), np.float32)
+
+
+def test_height_keywords_are_deprecated_aliases():
+    # The displacement's callable is `height_function=` and `displace`'s value
+    # `distance=` (no longer `height=`); the old keyword warns and gives the same values.
+    height = height_of(BUMPY)
+    uv = UV[0]
+    point, normal = on_surface(SPHERE, UV)
+    origins, directions = aimed_rays("sphere", np.random.default_rng(9))
+    calls = {
+        "displace": (jaxtex.displace, (point[0], normal[0]), "distance", 0.1),
+        "displaced_point": (jaxtex.displaced_point, (SPHERE,), "height_function", height),
+        "displaced_normal": (jaxtex.displaced_normal, (SPHERE,), "height_function", height),
+    }
+    for name, (fn, args, new_name, value) in calls.items():
+        rest = {} if name == "displace" else {"uv": uv}
+        new = fn(*args, **{new_name: value}, **rest)
+        with pytest.warns(DeprecationWarning, match=rf"{name}\(height=\.\.\.\).*{new_name}="):
+            old = fn(*args, height=value, **rest)
+        np.testing.assert_array_equal(old, new)
+    bound = bound_of(BUMPY)
+    ray = dict(max_height=bound, origin=origins[0], direction=directions[0], steps=8, refinements=2)
+    new = jaxtex.intersect_displaced(SPHERE, height_function=height, **ray)
+    with pytest.warns(DeprecationWarning, match=r"intersect_displaced\(height=\.\.\.\)"):
+        old = jaxtex.intersect_displaced(SPHERE, height=height, **ray)
+    np.testing.assert_array_equal(old[0], new[0])
+    assert bool(old[1]) == bool(new[1])
+
+
+def test_steps_must_be_a_positive_int():
+    origin, direction = np.zeros(3), np.array([0.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match="`steps` must be a positive int, got 0"):
+        jaxtex.intersect_displaced(SPHERE, height_of(BUMPY), 0.1, origin, direction, steps=0)

@@ -24,6 +24,7 @@ import torch
 from helpers import assert_dtype, assert_grad_matches_fd, assert_vmap_matches_loop
 
 import jaxtex
+
 # A documented internal: the pyramid-level map of `align_images`, tested on its own.
 from jaxtex._alignment import base_from_level
 

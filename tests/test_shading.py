@@ -487,7 +487,8 @@ def test_float32_in_float32_out():
     [
         (lambda: jaxtex.phong(NORMAL, VIEWER, LIGHTS[0], INTENSITY[0]), "to_lights", "(n, 3)", "(3,)"),
         (lambda: jaxtex.phong(NORMAL, VIEWER, LIGHTS, INTENSITY[:3]), "light_intensity", "(4, n)", "(3, 3)"),
-        (lambda: jaxtex.height_gradient(TEXTURE[..., 0], np.zeros(2)), "height", "(n, n, 1)", "(10, 14)"),
+        (lambda: jaxtex.height_gradient(TEXTURE[..., 0], np.zeros(2)), "height_field", "(n, n, 1)",
+         "(10, 14)"),
         (lambda: jaxtex.height_gradient(TEXTURE, np.zeros(3)), "uv", "(2,)", "(3,)"),
         (lambda: jaxtex.phong(np.ones(2), VIEWER, LIGHTS, INTENSITY), "normal", "(3,)", "(2,)"),
         (lambda: jaxtex.phong(NORMAL, np.ones(2), LIGHTS, INTENSITY), "to_viewer", "(3,)", "(2,)"),
@@ -495,9 +496,24 @@ def test_float32_in_float32_out():
         (lambda: jaxtex.bump_normal(np.ones(3), np.ones(3), np.ones(3), np.ones(2), 0.2), "b_u", "()",
          "(2,)"),  # fmt: skip
         (lambda: jaxtex.displace(np.ones(2), np.ones(3), 0.1), "point", "(3,)", "(2,)"),
-        (lambda: jaxtex.displace(np.ones(3), np.ones(3), np.ones(3)), "height", "()", "(3,)"),
+        (lambda: jaxtex.displace(np.ones(3), np.ones(3), np.ones(3)), "distance", "()", "(3,)"),
     ],
 )
 def test_wrong_shapes_raise_naming_expected_and_actual(call, name, expected, actual):
     assert_raises_wrong_shape(call, name, expected, actual)
 
+
+
+# --- Deprecated aliases -----------------------------------------------------------------
+
+
+def test_height_keyword_is_a_deprecated_alias_of_height_field():
+    # `height_gradient(height=...)` was renamed `height_field=` (a sampled
+    # texture or a function uv ↦ B); the old keyword warns and gives the same values.
+    uv = np.array([0.37, 0.61])
+    new = jaxtex.height_gradient(height_field=TEXTURE, uv=uv)
+    with pytest.warns(DeprecationWarning, match=r"height_gradient\(height=\.\.\.\).*height_field="):
+        old = jaxtex.height_gradient(height=TEXTURE, uv=uv)
+    np.testing.assert_array_equal(old, new)
+    with pytest.raises(TypeError, match="both `height_field` and its deprecated alias `height`"):
+        jaxtex.height_gradient(height=TEXTURE, height_field=TEXTURE, uv=uv)

@@ -25,6 +25,7 @@ from helpers import (
 )
 
 import jaxtex
+
 # Documented internals, tested on their own: the rotation chart and the closed-form start.
 from jaxtex._rotations import rotation_exp
 from jaxtex._surface_fit import closed_form_pose
