@@ -31,13 +31,20 @@ from ._fit import (
     align_images as align_images,
     fit_homography as fit_homography,
 )
-from ._footprint import mip_level as mip_level, uv_jacobian as uv_jacobian
-from ._mipmap import (
-    MipMap as MipMap,
-    build_mipmap as build_mipmap,
-    ewa_tap_count as ewa_tap_count,
+from ._ewa import ewa_tap_count as ewa_tap_count
+from ._filters import (
+    EWA as EWA,
+    AbstractFilter as AbstractFilter,
+    Anisotropic as Anisotropic,
+    Bicubic as Bicubic,
+    Bilinear as Bilinear,
+    Nearest as Nearest,
+    NearestMipmap as NearestMipmap,
+    Trilinear as Trilinear,
     sample_mipmap as sample_mipmap,
 )
+from ._footprint import mip_level as mip_level, uv_jacobian as uv_jacobian
+from ._mipmap import MipMap as MipMap, build_mipmap as build_mipmap
 from ._projective import (
     apply_homography as apply_homography,
     homography_from_points as homography_from_points,

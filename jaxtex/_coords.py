@@ -6,12 +6,26 @@ uv (0, 0) the outer corner of texel (0, 0), texel (i, j) centred at
 `((j + ½)/W, (i + ½)/H)`, v growing with the row — OpenGL's convention. So
 
     x = u·W − ½,   y = v·H − ½.
+
+`to_pixel` and `to_uv` are that conversion along one axis, for any arrays
+(or numpy arrays, or scalars) and a size n that may be traced (a MIP level's
+size per point); `uv_to_pixel` and `pixel_to_uv` apply them to `(..., 2)` points.
 """
 
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import check_shape
+
+
+def to_pixel(u, n):
+    """Pixel coordinate x = u·n − ½ of texture coordinate u along an axis of n texels."""
+    return u * n - 0.5
+
+
+def to_uv(x, n):
+    """Texture coordinate u = (x + ½)/n of pixel coordinate x along an axis of n texels."""
+    return (x + 0.5) / n
 
 
 def _check(name, points, shape):
@@ -26,11 +40,11 @@ def uv_to_pixel(uv: Float[ArrayLike, "*batch 2"], shape: tuple[int, int]) -> Flo
     """Texture coordinates → pixel coordinates of a `(height, width)` image: `x = u·W − ½, y = v·H − ½`."""
     uv = _check("uv", uv, shape)
     height, width = shape
-    return jnp.stack([uv[..., 0] * width - 0.5, uv[..., 1] * height - 0.5], axis=-1)
+    return jnp.stack([to_pixel(uv[..., 0], width), to_pixel(uv[..., 1], height)], axis=-1)
 
 
 def pixel_to_uv(xy: Float[ArrayLike, "*batch 2"], shape: tuple[int, int]) -> Float[Array, "*batch 2"]:
-    """Pixel coordinates → texture coordinates of a `(height, width)` image: `u = (x + ½)/W, v = (y + ½)/H`."""
+    """Pixel coordinates → texture coordinates of a `(height, width)` image: u = (x + ½)/W, v = (y + ½)/H."""
     xy = _check("xy", xy, shape)
     height, width = shape
-    return jnp.stack([(xy[..., 0] + 0.5) / width, (xy[..., 1] + 0.5) / height], axis=-1)
+    return jnp.stack([to_uv(xy[..., 0], width), to_uv(xy[..., 1], height)], axis=-1)

@@ -25,21 +25,24 @@ vector), and the sphere map's direction (0, 0, −1), which is the whole rim
 of its disc.
 """
 
+import functools
 import math
-import numbers
 from collections.abc import Callable
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from ._checks import as_shaped, check_option, float_dtype
-from ._coords import uv_to_pixel
-from ._footprint import mip_level
-from ._mipmap import MIP_FILTERS, MipMap, build_mipmap, sample_mipmap
+from ._checks import as_shaped, check_positive_int, float_dtype
+from ._coords import to_pixel, to_uv, uv_to_pixel
+from ._filters import AbstractFilter, Bilinear, Nearest, Trilinear, resolve_filter, sample_mipmap
+from ._footprint import entries, texel_jacobian
+from ._levels import trilinear_levels
+from ._mipmap import MipMap, build_mipmap
 from ._numerics import safe_arctan2, safe_divide, safe_norm, safe_normalize
-from ._sampling import FILTERS, check_image, interpolate, sample, take_rows, weighted
+from ._sampling import check_image, interpolate, sample, take_rows, weighted
 
 TWO_PI = 2 * math.pi
 
@@ -133,16 +136,40 @@ def _check_env(env):
     return env, env
 
 
-def _mip_options(filter, d_direction, max_anisotropy):
-    check_option("filter", filter, MIP_FILTERS)
-    if filter not in FILTERS and d_direction is None:
+def _env_filter(filter, d_direction, options):
+    """The filter's spec (`resolve_filter`), refused when it needs a footprint and `d_direction` is None."""
+    spec = resolve_filter(filter, **options)
+    if spec.uses_footprint and d_direction is None:
         raise ValueError(
             f"filter={filter!r} needs the footprint `d_direction` (∂direction/∂pixel, "
-            f"shape (..., 3, 2)); got d_direction=None. Level-0 filters without it: "
-            f"{', '.join(repr(f) for f in FILTERS)}."
+            "shape (..., 3, 2)); got d_direction=None. Level-0 filters without it: "
+            "'nearest', 'bilinear', 'bicubic'."
         )
-    if not (isinstance(max_anisotropy, int) and max_anisotropy >= 1):
-        raise ValueError(f"`max_anisotropy` must be a positive int, got {max_anisotropy!r}.")
+    return spec
+
+
+def _lookup_by_direction(env, direction, d_direction, world_from_env, spec, uv_one, level0, mip):
+    """The steps every lookup by direction shares: checks, uv (and J) of each direction, the lookup.
+
+    `level0(image, uv)` looks a level-0 filter up; `mip(mipmap, uv, J)` a MIP
+    filter, at the footprint J = ∂uv/∂direction · d_direction. Non-finite
+    directions read 0.
+    """
+    env, texels = _check_env(env)
+    direction, d_direction, world_from_env, dtype = _check_directions(
+        direction, d_direction, world_from_env, texels
+    )
+    direction, valid = _finite_directions(direction)
+    uv_one = _in_env(uv_one, world_from_env)
+    if not spec.uses_footprint:
+        image = env.level(0) if isinstance(env, MipMap) else env
+        value = level0(image.astype(dtype), _over_directions(uv_one, direction))
+    else:
+        d_direction = jnp.where(valid[..., None, None], d_direction, 0)
+        uv, J = _uv_and_jacobian(uv_one, direction, d_direction)
+        mipmap = env if isinstance(env, MipMap) else build_mipmap(env)
+        value = mip(mipmap.astype(dtype), uv, J)
+    return jnp.where(valid[..., None], value, 0)
 
 
 # --- Lat-long (equirectangular) -----------------------------------------------------
@@ -156,12 +183,6 @@ def _latlong_uv_one(d):
     phi = safe_arctan2(y, x)
     theta = safe_arctan2(safe_norm(jnp.stack([x, y])), z)
     return jnp.stack([jnp.where(phi < 0, phi + TWO_PI, phi) / TWO_PI, theta / math.pi])
-
-
-def _latlong_direction(uv: Float[Array, "*batch 2"]) -> Float[Array, "*batch 3"]:
-    """The unit direction of lat-long uv (the inverse of `latlong_uv`, in the map's frame)."""
-    phi, theta = TWO_PI * uv[..., 0], math.pi * uv[..., 1]
-    return jnp.stack([jnp.sin(theta) * jnp.cos(phi), jnp.sin(theta) * jnp.sin(phi), jnp.cos(theta)], axis=-1)
 
 
 def latlong_uv(
@@ -229,11 +250,11 @@ def sample_latlong(
     *,
     d_direction: Float[ArrayLike, "*batch 3 2"] | None = None,
     world_from_env: Float[ArrayLike, "3 3"] | None = None,
-    filter: str = "bilinear",
-    max_anisotropy: int = 16,
-    lod_bias: float | Float[ArrayLike, ""] = 0.0,
-    measure: str = "gl",
-    axes: str = "columns",
+    filter: AbstractFilter | str = "bilinear",
+    max_anisotropy: int | None = None,
+    lod_bias: float | Float[ArrayLike, ""] | None = None,
+    measure: str | None = None,
+    axes: str | None = None,
 ) -> Float[Array, "*batch C"]:
     """Look a lat-long (equirectangular) environment map up by direction.
 
@@ -257,42 +278,25 @@ def sample_latlong(
     - `direction`: `(..., 3)`, world coordinates, any length.
     - `d_direction`: `(..., 3, 2)`, optional; needed by the MIP filters.
     - `world_from_env`: `(3, 3)` rotation of the map (default identity).
-    - `filter`: `"nearest"`, `"bilinear"`, `"bicubic"` (level 0), or with
-      `d_direction` `"nearest_mipmap"`, `"trilinear"`, `"anisotropic"`, `"ewa"`.
-    - `max_anisotropy`, `lod_bias`, `measure`, `axes`: as in `jaxtex.sample_mipmap`.
+    - `filter`: a spec or name: `"nearest"`, `"bilinear"`, `"bicubic"` (level
+      0), or with `d_direction` `"nearest_mipmap"`, `"trilinear"`,
+      `"anisotropic"`, `"ewa"`; `max_anisotropy`, `lod_bias`, `measure`,
+      `axes`: its options, as in `jaxtex.sample_mipmap`.
 
     **Returns:** `(..., C)`; 0 where the direction is not finite.
     Differentiable in the map, the direction and its derivative.
     """
-    _mip_options(filter, d_direction, max_anisotropy)
-    env, texels = _check_env(env)
-    direction, d_direction, world_from_env, dtype = _check_directions(
-        direction, d_direction, world_from_env, texels
-    )
-    direction, valid = _finite_directions(direction)
-    uv_one = _in_env(_latlong_uv_one, world_from_env)
-    if filter in FILTERS:
-        image = env.level(0) if isinstance(env, MipMap) else env
-        uv = _over_directions(uv_one, direction)
-        value = _latlong_level0(image.astype(dtype), uv, filter)
-    else:
-        d_direction = jnp.where(valid[..., None, None], d_direction, 0)
-        uv, J = _uv_and_jacobian(uv_one, direction, d_direction)
-        mipmap = env if isinstance(env, MipMap) else build_mipmap(env)
-        mipmap = _with_mirrored_rows(mipmap.astype(dtype))
-        # The stacked map is twice as tall: v halves, and so does its row of J.
-        value = sample_mipmap(
-            mipmap,
-            uv.at[..., 1].multiply(0.5),
-            J.at[..., 1, :].multiply(0.5),
-            filter=filter,
-            wrap="repeat",
-            max_anisotropy=max_anisotropy,
-            lod_bias=lod_bias,
-            measure=measure,
-            axes=axes,
-        )
-    return jnp.where(valid[..., None], value, 0)
+    options = {"max_anisotropy": max_anisotropy, "lod_bias": lod_bias, "measure": measure, "axes": axes}
+    spec = _env_filter(filter, d_direction, options)
+
+    def mip(mipmap, uv, J):
+        # The map stacked on its mirror image is twice as tall: v halves, and so does its row of J.
+        return sample_mipmap(_with_mirrored_rows(mipmap), uv.at[..., 1].multiply(0.5),
+                             J.at[..., 1, :].multiply(0.5), filter=spec, wrap="repeat")  # fmt: skip
+
+    level0 = functools.partial(_latlong_level0, filter=spec.name)
+    uv_one = _latlong_uv_one
+    return _lookup_by_direction(env, direction, d_direction, world_from_env, spec, uv_one, level0, mip)
 
 
 # --- Cube maps ----------------------------------------------------------------------
@@ -393,11 +397,10 @@ def cube_from_function(
     - `size`: N, texels per face side.
     - `dtype`: of the directions handed to `f` (default float32).
     """
-    if not (isinstance(size, numbers.Integral) and size >= 1):
-        raise ValueError(f"`size` must be a positive int, got {size!r}.")
+    size = check_positive_int("size", size)
     # The texel centres' directions, in numpy float64 (whatever jax's x64 setting):
     # A + sc S + tc T with sc = 2u − 1 along the columns j, tc = 2v − 1 along the rows i.
-    c = 2 * (np.arange(size) + 0.5) / size - 1
+    c = 2 * to_uv(np.arange(size), size) - 1
     a, s, t = CUBE_FRAMES[:, 0], CUBE_FRAMES[:, 1], CUBE_FRAMES[:, 2]
     directions = (
         a[:, None, None, :]
@@ -429,7 +432,7 @@ def _cube_bilinear(fetch, size, face, uv):
     continuous at the corner. `size` may be traced (a MIP level).
     """
     n = jnp.asarray(size, uv.dtype)
-    x, y = uv[0] * n - 0.5, uv[1] * n - 0.5
+    x, y = to_pixel(uv[0], n), to_pixel(uv[1], n)
     x0, y0 = jnp.floor(x), jnp.floor(y)
     tx, ty = x - x0, y - y0
     # The four taps as arrays, in the order (0, 0), (1, 0), (0, 1), (1, 1).
@@ -438,7 +441,7 @@ def _cube_bilinear(fetch, size, face, uv):
     ix, iy = x0 + dx, y0 + dy
     weight = jnp.where(dx > 0, tx, 1 - tx) * jnp.where(dy > 0, ty, 1 - ty)
     centre = _cube_direction(
-        jnp.broadcast_to(face, (4,)), jnp.stack([(ix + 0.5) / n, (iy + 0.5) / n], axis=-1)
+        jnp.broadcast_to(face, (4,)), jnp.stack([to_uv(ix, n), to_uv(iy, n)], axis=-1)
     )
     face_k, uv_k = jax.vmap(_cube_face_uv_one)(centre)
     jx = jnp.clip(jnp.floor(uv_k[:, 0] * n), 0, n - 1).astype(jnp.int32)
@@ -459,7 +462,8 @@ def _cube_nearest(fetch, size, face, uv):
     return fetch(face, jy, jx)
 
 
-CUBE_FILTERS = ("nearest", "bilinear", "trilinear")
+# the filters of `sample_cube`
+CUBE_FILTERS = (Nearest, Bilinear, Trilinear)
 
 
 def _check_faces(faces):
@@ -475,9 +479,9 @@ def sample_cube(
     *,
     d_direction: Float[ArrayLike, "*batch 3 2"] | None = None,
     world_from_env: Float[ArrayLike, "3 3"] | None = None,
-    filter: str = "bilinear",
-    lod_bias: float | Float[ArrayLike, ""] = 0.0,
-    measure: str = "gl",
+    filter: AbstractFilter | str = "bilinear",
+    lod_bias: float | Float[ArrayLike, ""] | None = None,
+    measure: str | None = None,
 ) -> Float[Array, "*batch C"]:
     """Look a cube map up by direction, seamlessly across face edges.
 
@@ -504,14 +508,15 @@ def sample_cube(
     - `direction`: `(..., 3)`, world coordinates, any length.
     - `d_direction`: `(..., 3, 2)` ∂direction/∂pixel, for `"trilinear"`.
     - `world_from_env`: `(3, 3)` rotation of the cube (default identity).
-    - `filter`: `"nearest"`, `"bilinear"` or `"trilinear"`.
-    - `lod_bias`, `measure`: of the trilinear level, as in `jaxtex.mip_level`.
+    - `filter`: `"nearest"`, `"bilinear"` or `"trilinear"` (or their specs,
+      `jaxtex.Trilinear(lod_bias=…, measure=…)`); `lod_bias`, `measure`: the
+      trilinear level's options, as in `jaxtex.mip_level`.
 
     **Returns:** `(..., C)`; 0 where the direction is not finite.
     Differentiable in the faces and the direction.
     """
-    check_option("filter", filter, CUBE_FILTERS)
-    if filter == "trilinear" and d_direction is None:
+    spec = resolve_filter(filter, lod_bias=lod_bias, measure=measure, supported=CUBE_FILTERS)
+    if spec.uses_footprint and d_direction is None:
         raise ValueError(
             "filter='trilinear' needs the footprint `d_direction` (shape (..., 3, 2)); got None."
         )
@@ -522,56 +527,66 @@ def sample_cube(
     faces = faces.astype(dtype)
     direction, valid = _finite_directions(direction)
     face_uv = _in_env(_cube_face_uv_one, world_from_env)
+    if spec.uses_footprint:
+        d_direction = jnp.where(valid[..., None, None], d_direction, 0)
+        one = functools.partial(_cube_trilinear, _CubePyramid.of(faces), spec, face_uv)
+        value = _over_directions(one, direction, d_direction)
+    else:
+        one = functools.partial(_cube_level0, faces, spec.name, face_uv)
+        value = _over_directions(one, direction)
+    return jnp.where(valid[..., None], value, 0)
+
+
+def _cube_level0(faces, filter, face_uv, d):
+    """Nearest or seamless bilinear on the faces themselves at one direction."""
     size = faces.shape[1]
     face_rows = faces.reshape(6 * size * size, faces.shape[-1])
 
-    def fetch0(face, iy, ix):
+    def fetch(face, iy, ix):
         return take_rows(face_rows, (face * size + iy) * size + ix)
 
-    if filter != "trilinear":
-        lookup = _cube_nearest if filter == "nearest" else _cube_bilinear
+    face, uv = face_uv(d)
+    lookup = _cube_nearest if filter == "nearest" else _cube_bilinear
+    return lookup(fetch, size, face, uv)
 
-        def one(d):
-            face, uv = face_uv(d)
-            return lookup(fetch0, size, face, uv)
 
-        value = _over_directions(one, direction)
-        return jnp.where(valid[..., None], value, 0)
+class _CubePyramid(NamedTuple):
+    """The six faces' pyramids (`jaxtex.build_mipmap` of each) in one buffer.
 
-    # The pyramid of every face at once; all faces share the levels' shapes.
-    template = jax.eval_shape(build_mipmap, faces[0])
-    buffers = jax.vmap(lambda face: build_mipmap(face).buffer)(faces)  # (6, texels, C)
-    texels = buffers.shape[1]
-    buffer_rows = buffers.reshape(6 * texels, buffers.shape[-1])
-    sizes = jnp.asarray([h for h, _ in template.shapes], jnp.int32)
-    offsets = jnp.asarray(template.offsets, jnp.int32)
-    num_levels = len(template.shapes)
-    lod_bias = jnp.asarray(lod_bias, dtype)
+    `mipmap` has face 0's layout (shapes, offsets) and all six buffers one
+    after the other, so a level of it (`jaxtex._levels.Level`) addresses
+    face k's texel (i, j) at `k · texels + row_start(i) + j`.
+    """
 
-    def at_level(level, face, uv):
-        n, offset = sizes[level], offsets[level]
+    mipmap: MipMap
+    texels: int  # texels of one face's pyramid
+    size: int  # N, texels per side of level 0
+
+    @staticmethod
+    def of(faces):
+        template = jax.eval_shape(build_mipmap, faces[0])
+        buffers = jax.vmap(lambda face: build_mipmap(face).buffer)(faces)  # (6, texels, C)
+        rows = buffers.reshape(6 * buffers.shape[1], buffers.shape[-1])
+        return _CubePyramid(MipMap(rows, template.shapes, template.offsets), buffers.shape[1], faces.shape[1])
+
+    def bilinear(self, level, face, uv):
+        """Seamless bilinear on one `Level` of the cube's pyramid."""
 
         def fetch(face, iy, ix):
-            # Rows of n texels and their apron (see `MipMap`).
-            return take_rows(buffer_rows, face * texels + offset + iy * (n + template.apron) + ix)
+            return take_rows(self.mipmap.buffer, face * self.texels + level.row_start(iy) + ix)
 
-        return _cube_bilinear(fetch, n, face, uv)
+        return _cube_bilinear(fetch, level.width, face, uv)
 
-    def one_filtered(d, dd):
-        (face, uv), pushforward = jax.linearize(face_uv, d)
-        J = jnp.stack([pushforward(dd[:, 0])[1], pushforward(dd[:, 1])[1]], axis=-1)
-        lam = mip_level(J, (size, size), lod_bias=lod_bias, measure=measure, num_levels=num_levels)
-        lower = jnp.floor(lam)
-        t = lam - lower
-        lower = lower.astype(jnp.int32)
-        upper = jnp.minimum(lower + 1, num_levels - 1)
-        a = at_level(lower, face, uv)
-        b = at_level(upper, face, uv)
-        return a + weighted(t, b - a)
 
-    d_direction = jnp.where(valid[..., None, None], d_direction, 0)
-    value = _over_directions(one_filtered, direction, d_direction)
-    return jnp.where(valid[..., None], value, 0)
+def _cube_trilinear(pyramid, spec, face_uv, d, dd):
+    """Seamless trilinear at one direction d with ∂d/∂pixel dd: λ from the footprint on the selected face."""
+    (face, uv), pushforward = jax.linearize(face_uv, d)
+    jacobian = jnp.stack([pushforward(dd[:, 0])[1], pushforward(dd[:, 1])[1]], axis=-1)
+    footprint = entries(texel_jacobian(jacobian, (pyramid.size, pyramid.size)))
+    lower, upper, t = trilinear_levels(pyramid.mipmap, spec.level(pyramid.mipmap, footprint))
+    a = pyramid.bilinear(lower, face, uv)
+    b = pyramid.bilinear(upper, face, uv)
+    return a + weighted(t, b - a)
 
 
 # --- Sphere maps --------------------------------------------------------------------
@@ -586,18 +601,6 @@ def _spheremap_uv_one(d):
     # At the singular direction: the rim point straight below, v = 1.
     v = 0.5 - safe_divide(r[1], m, fallback=-0.5)
     return jnp.stack([s, v])
-
-
-def _spheremap_direction(uv: Float[Array, "*batch 2"]) -> Float[Array, "*batch 3"]:
-    """The unit reflection direction (eye space) of sphere-map uv inside the disc (inverse of `spheremap_uv`).
-
-    The map is an orthographic picture of a mirror ball: the ball's normal at
-    uv is n = (2u − 1, 1 − 2v, √(1 − n_x² − n_y²)), and the eye ray (0, 0, −1)
-    reflects to r = (2 n_z n_x, 2 n_z n_y, 2 n_z² − 1).
-    """
-    nx, ny = 2 * uv[..., 0] - 1, 1 - 2 * uv[..., 1]
-    nz = jnp.sqrt(jnp.clip(1 - nx * nx - ny * ny, 0, None))
-    return jnp.stack([2 * nz * nx, 2 * nz * ny, 2 * nz * nz - 1], axis=-1)
 
 
 def spheremap_uv(
@@ -645,11 +648,11 @@ def sample_spheremap(
     *,
     d_direction: Float[ArrayLike, "*batch 3 2"] | None = None,
     world_from_env: Float[ArrayLike, "3 3"] | None = None,
-    filter: str = "bilinear",
-    max_anisotropy: int = 16,
-    lod_bias: float | Float[ArrayLike, ""] = 0.0,
-    measure: str = "gl",
-    axes: str = "columns",
+    filter: AbstractFilter | str = "bilinear",
+    max_anisotropy: int | None = None,
+    lod_bias: float | Float[ArrayLike, ""] | None = None,
+    measure: str | None = None,
+    axes: str | None = None,
 ) -> Float[Array, "*batch C"]:
     """Look a sphere map up by reflection direction (OpenGL's GL_SPHERE_MAP, see `spheremap_uv`).
 
@@ -670,30 +673,14 @@ def sample_spheremap(
 
     **Returns:** `(..., C)`; 0 where the direction is not finite.
     """
-    _mip_options(filter, d_direction, max_anisotropy)
-    env, texels = _check_env(env)
-    direction, d_direction, world_from_env, dtype = _check_directions(
-        direction, d_direction, world_from_env, texels
-    )
-    direction, valid = _finite_directions(direction)
-    uv_one = _in_env(_spheremap_uv_one, world_from_env)
-    if filter in FILTERS:
-        image = env.level(0) if isinstance(env, MipMap) else env
-        value = sample(image.astype(dtype), _over_directions(uv_one, direction), filter=filter, wrap="clamp")
-    else:
-        d_direction = jnp.where(valid[..., None, None], d_direction, 0)
-        uv, J = _uv_and_jacobian(uv_one, direction, d_direction)
-        mipmap = env if isinstance(env, MipMap) else build_mipmap(env)
-        mipmap = mipmap.astype(dtype)
-        value = sample_mipmap(
-            mipmap,
-            uv,
-            J,
-            filter=filter,
-            wrap="clamp",
-            max_anisotropy=max_anisotropy,
-            lod_bias=lod_bias,
-            measure=measure,
-            axes=axes,
-        )
-    return jnp.where(valid[..., None], value, 0)
+    options = {"max_anisotropy": max_anisotropy, "lod_bias": lod_bias, "measure": measure, "axes": axes}
+    spec = _env_filter(filter, d_direction, options)
+
+    def level0(image, uv):
+        return sample(image, uv, filter=spec.name, wrap="clamp")
+
+    def mip(mipmap, uv, J):
+        return sample_mipmap(mipmap, uv, J, filter=spec, wrap="clamp")
+
+    uv_one = _spheremap_uv_one
+    return _lookup_by_direction(env, direction, d_direction, world_from_env, spec, uv_one, level0, mip)

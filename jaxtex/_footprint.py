@@ -51,7 +51,9 @@ def uv_jacobian(
     return over_points(one, pixel)
 
 
-def texel_jacobian(jacobian: Float[Array, "*batch 2 2"], texture_shape: tuple[int, int]) -> Float[Array, "*batch 2 2"]:
+def texel_jacobian(
+    jacobian: Float[Array, "*batch 2 2"], texture_shape: tuple[int, int]
+) -> Float[Array, "*batch 2 2"]:
     """The footprint in texels of level 0: row u scaled by W, row v by H."""
     height, width = texture_shape
     return jnp.stack([jacobian[..., 0, :] * width, jacobian[..., 1, :] * height], axis=-2)

@@ -93,8 +93,8 @@ WRAPS: dict[str, tuple[Callable, Callable | None]] = {
 }
 
 
-def _reduce(x, n, wrap, radius):
-    """Bring a coordinate near the image without changing what it samples.
+def reduce_coordinate(x, n, wrap, radius):
+    """Bring a pixel coordinate near an axis of n texels without changing what a filter of `radius` samples.
 
     Periodic wraps subtract whole periods (gradient 1); the others clip to a
     margin past the filter's support, where the sampled value is already
@@ -116,7 +116,9 @@ def take_rows(buffer: Float[Array, "N C"], index: Array) -> Float[Array, "*batch
     array; and the transpose of a 2-D gather (the image gradient) keeps that
     stacked index as an extra kernel per tap. The flat row index avoids both.
     """
-    dims = lax.GatherDimensionNumbers(offset_dims=(index.ndim,), collapsed_slice_dims=(0,), start_index_map=(0,))
+    dims = lax.GatherDimensionNumbers(
+        offset_dims=(index.ndim,), collapsed_slice_dims=(0,), start_index_map=(0,)
+    )
     return lax.gather(
         buffer, index[..., None], dims, (1, buffer.shape[1]), mode=lax.GatherScatterMode.PROMISE_IN_BOUNDS
     )
@@ -171,7 +173,9 @@ def check_image(name: str, image) -> Array:
     image = jnp.asarray(image)
     if image.ndim != 3:
         hint = " (for a single-channel image use `image[..., None]`)" if image.ndim == 2 else ""
-        raise ValueError(f"`{name}` must have shape (height, width, channels), got shape {image.shape}{hint}.")
+        raise ValueError(
+            f"`{name}` must have shape (height, width, channels), got shape {image.shape}{hint}."
+        )
     float_dtype(image)
     return image
 
@@ -224,8 +228,8 @@ def interpolate(
     # taps and gradients are finite; their value is replaced below.
     x_unwrapped = jnp.where(valid, x, 0)
     y_unwrapped = jnp.where(valid, y, 0)
-    x = _reduce(x_unwrapped, width, wrap, radius)
-    y = _reduce(y_unwrapped, height, wrap, radius)
+    x = reduce_coordinate(x_unwrapped, width, wrap, radius)
+    y = reduce_coordinate(y_unwrapped, height, wrap, radius)
     if WRAPS[wrap][1] is None:
         # The clip keeps every tap that lands inside the image where it was.
         shift_x = shift_y = 0
@@ -282,7 +286,8 @@ def remap_with_coverage(
         return take_rows(rows, iy * width + ix)
 
     value, coverage = interpolate(
-        fetch, source_xy[..., 0], source_xy[..., 1], valid, height, width, filter=filter, wrap=wrap, border=border
+        fetch, source_xy[..., 0], source_xy[..., 1], valid, height, width,
+        filter=filter, wrap=wrap, border=border,
     )
     # A no-op on values. In reverse mode its transpose stands on the cotangent
     # of `value`, and that changes how XLA:CPU fuses the backward pass: measured

@@ -15,6 +15,7 @@ Call `render` under `equinox.filter_jit` when materials hold Python
 functions (procedural bump or displacement), since those are static.
 """
 
+import dataclasses
 from collections.abc import Callable
 
 import equinox as eqx
@@ -23,12 +24,13 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
 from ._camera import PinholeCamera
-from ._checks import as_float_array, check_option
+from ._checks import as_float_array, check_option, check_positive_int
 from ._displacement import displaced_normal, intersect_displaced
 from ._envmap import reflect, sample_latlong
+from ._filters import AbstractFilter, resolve_filter, sample_mipmap
 from ._footprint import uv_jacobian
-from ._mipmap import MIP_FILTERS, MipMap, build_mipmap, sample_mipmap
-from ._sampling import FILTERS, WRAPS, sample
+from ._mipmap import MipMap, build_mipmap
+from ._sampling import WRAPS, sample
 from ._shading import bump_normal, height_gradient, phong
 from ._surfaces import AbstractSurface
 
@@ -60,8 +62,11 @@ class Material(eqx.Module):
 
     - `colour`: diffuse reflectance k_d (scalar or `(C,)`), multiplied by the texture.
     - `texture`: `(H, W, C)` image or `MipMap`, looked up at the surface's uv
-      with `filter` (any of the vocabulary of `jaxtex.sample_mipmap`; a MIP
-      filter computes exact screen-space derivatives) and `wrap`.
+      with `filter` and `wrap`. `filter` is a spec or a name with the keyword
+      options `max_anisotropy`, `lod_bias`, `measure`, `axes`, as in
+      `jaxtex.sample_mipmap` (a MIP filter computes exact screen-space
+      derivatives); the field holds the spec, whose `lod_bias` is traced.
+      `max_anisotropy` defaults to 16, as everywhere (it was 8 before).
     - `bump`: height texture `(H, W, 1)` (central differences), or
       `bump_function` uv ↦ B (autodiff), scaled by `bump_scale`: Blinn bump mapping.
     - `displacement`: height texture `(H, W, 1)` or `displacement_function`,
@@ -74,9 +79,8 @@ class Material(eqx.Module):
 
     colour: Float[Array, "..."] = eqx.field(converter=as_float_array, default=1.0)
     texture: Float[Array, "H W C"] | MipMap | None = None
-    filter: str = eqx.field(static=True, default="bilinear")
+    filter: AbstractFilter | str = "bilinear"
     wrap: str = eqx.field(static=True, default="repeat")
-    max_anisotropy: int = eqx.field(static=True, default=8)
     bump: Float[Array, "H W 1"] | None = None
     bump_function: HeightFunction | None = eqx.field(static=True, default=None)
     bump_scale: Float[Array, ""] = eqx.field(converter=as_float_array, default=1.0)
@@ -88,9 +92,17 @@ class Material(eqx.Module):
     shininess: Float[Array, ""] = eqx.field(converter=as_float_array, default=32.0)
     reflectivity: Float[Array, ""] | None = None
     k_a: Float[Array, "..."] = eqx.field(converter=as_float_array, default=1.0)
+    # The string shorthand's options (`resolve_filter`), folded into `filter`'s spec.
+    max_anisotropy: dataclasses.InitVar[int | None] = None
+    lod_bias: dataclasses.InitVar[float | Float[ArrayLike, ""] | None] = None
+    measure: dataclasses.InitVar[str | None] = None
+    axes: dataclasses.InitVar[str | None] = None
+
+    def __post_init__(self, max_anisotropy, lod_bias, measure, axes):
+        self.filter = resolve_filter(self.filter, max_anisotropy=max_anisotropy, lod_bias=lod_bias,
+                                     measure=measure, axes=axes)  # fmt: skip
 
     def __check_init__(self):
-        check_option("filter", self.filter, MIP_FILTERS)
         check_option("wrap", self.wrap, WRAPS)
         if self.bump is not None and self.bump_function is not None:
             raise ValueError("give `bump` (a height texture) or `bump_function`, not both.")
@@ -147,16 +159,14 @@ def _texture_colour(material: Material, uv_of_pixel, pixel, channels, dtype):
     colour = jnp.broadcast_to(material.colour.astype(dtype), (channels,))
     if material.texture is None:
         return colour
-    if material.filter in FILTERS:
+    if not material.filter.uses_footprint:
         # Level 0 only: no derivatives needed, none traced.
         tex = material.texture.level(0) if isinstance(material.texture, MipMap) else material.texture
-        return colour * sample(tex, uv_of_pixel(pixel), filter=material.filter, wrap=material.wrap)
+        return colour * sample(tex, uv_of_pixel(pixel), filter=material.filter.name, wrap=material.wrap)
     # A MIP filter: the exact footprint of this pixel, by forward-mode autodiff
     # through camera ray → intersection → surface uv.
     uv, jac = uv_jacobian(uv_of_pixel, pixel)
-    texel = sample_mipmap(
-        material.texture, uv, jac, filter=material.filter, max_anisotropy=material.max_anisotropy, wrap=material.wrap
-    )
+    texel = sample_mipmap(material.texture, uv, jac, filter=material.filter, wrap=material.wrap)
     return colour * texel
 
 
@@ -173,7 +183,7 @@ def _shade(scene: Scene, obj: SceneObject, pixel, channels, dtype):
     def uv_of_pixel(p):
         return surface.uv(hit_point(p))
 
-    origin, direction = camera.ray(pixel)
+    _, direction = camera.ray(pixel)
     point = hit_point(pixel)
     uv = surface.uv(point)
     height = material.displacement_height()
@@ -224,9 +234,8 @@ def _prepare(scene: Scene) -> Scene:
 
     def prepared(obj):
         m = obj.material
-        if m.filter in MIP_FILTERS and m.filter not in FILTERS and m.texture is not None:
-            if not isinstance(m.texture, MipMap):
-                return eqx.tree_at(lambda o: o.material.texture, obj, build_mipmap(m.texture))
+        if m.filter.uses_footprint and m.texture is not None and not isinstance(m.texture, MipMap):
+            return eqx.tree_at(lambda o: o.material.texture, obj, build_mipmap(m.texture))
         return obj
 
     return eqx.tree_at(lambda s: s.objects, scene, tuple(prepared(o) for o in scene.objects))
@@ -260,8 +269,8 @@ def render(
     anti-aliasing of edges and silhouettes, traced only when n > 1. Pixels
     are processed `block_size` at a time (`jax.lax.map`), bounding memory.
     """
-    if not (isinstance(supersample, int) and supersample >= 1):
-        raise ValueError(f"`supersample` must be a positive int, got {supersample!r}.")
+    supersample = check_positive_int("supersample", supersample)
+    block_size = check_positive_int("block_size", block_size)
     if len(shape) != 2:
         raise ValueError(f"`shape` must be (height, width), got {shape!r}.")
     scene = _prepare(scene)

@@ -8,16 +8,19 @@ Both take `H = dst_from_src`, as OpenCV's `warpPerspective` does without
 import functools
 import itertools
 import operator
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import as_shaped, check_option, float_dtype
-from ._mipmap import MipMap, build_mipmap, check_mip_options, check_mipmap, filtered_lookup
+from ._checks import as_shaped, check_option, check_positive_int, float_dtype
+from ._coords import to_uv
+from ._filters import EWA, AbstractFilter, Anisotropic, filtered_lookup, resolve_filter
+from ._mipmap import MipMap, build_mipmap, check_mipmap
 from ._numerics import safe_divide
 from ._projective import invert_homography
-from ._sampling import FILTERS, border_vector, check_image, remap_with_coverage
+from ._sampling import FILTERS, WRAPS, border_vector, check_image, remap_with_coverage
 
 
 def _check_out_shape(out_shape) -> tuple[int, int]:
@@ -38,7 +41,7 @@ def _projective_grid(H, xs, ys):
     """Homogeneous images `H · (x, y, 1)` of the grid of points `(xs[j], ys[i])`, each `(len(ys), len(xs))`.
 
     Computed as sums of a per-row and a per-column term, not as a 3×3 product
-    per pixel: XLA fuses the broadcast sums into one loop.
+    per pixel (docs/performance.md, "The projective grid").
     """
     xs, ys = xs[None, :], ys[:, None]
     return [H[k, 0] * xs + (H[k, 1] * ys + H[k, 2]) for k in range(3)]
@@ -56,20 +59,16 @@ def _preimages(src_from_dst, xs, ys, *, own_kernels):
     Valid: in front (W > 0) with finite x, y; invalid points are at 0, with
     1/W = 0. Each of x, y, 1/W is `(len(ys), len(xs))`.
 
-    XLA:CPU fuses this arithmetic into the lookup's gather loop unless a
-    division ends it, so `own_kernels` says where it runs:
+    `own_kernels` says where the arithmetic runs (docs/performance.md,
+    "Preimages in kernels of their own"):
     - `True`: the double-`where` with its selects *before* the divisions
       (W = −1 and X, Y = 0 behind the camera, 1/W < 0 marking them), so each
-      quotient is computed once per pixel in a kernel of its own. For
-      lookups whose loop runs once per output value, which is once per
-      channel, and for the MIP filters, which read x, y and 1/W in several
-      kernels. Fused, the three-channel trilinear warp of
-      benchmarks/aa_cost.py took 1.1× as long;
+      quotient is computed once per pixel in a kernel of its own: for
+      several channels and for the MIP filters;
     - `False`: `safe_divide`'s select after the division, so that it all
-      fuses into the loop, for a one-channel level-0 lookup (kernels of
-      their own cost its bilinear warp 1.06×). No 1/W, and a finite X/W
-      that overflows to ±inf is left to `interpolate`, which treats it as
-      invalid.
+      fuses into the lookup's loop, for a one-channel level-0 lookup. No
+      1/W, and a finite X/W that overflows to ±inf is left to
+      `interpolate`, which treats it as invalid.
     """
     X, Y, W = _projective_grid(src_from_dst, xs, ys)
     if own_kernels:
@@ -89,20 +88,30 @@ def _block_rows(height: int, width: int, block_size: int) -> tuple[int, int]:
     return blocks, -(-height // blocks)
 
 
+class _WarpPlan(NamedTuple):
+    """The static options of a backward warp: a new value compiles a new program."""
+
+    out_shape: tuple[int, int]
+    wrap: str
+    return_mask: bool
+    supersample: int
+    block_size: int
+
+
 def warp_backward(
     image: Float[ArrayLike, "H W C"],
     H: Float[ArrayLike, "3 3"],
     out_shape: tuple[int, int],
     *,
-    filter: str = "bilinear",
+    filter: AbstractFilter | str = "bilinear",
     wrap: str = "border",
     border: float | Float[ArrayLike, " C"] = 0.0,
     return_mask: bool = False,
     supersample: int = 1,
-    max_anisotropy: int = 16,
-    lod_bias: float | Float[ArrayLike, ""] = 0.0,
-    measure: str = "gl",
-    axes: str = "columns",
+    max_anisotropy: int | None = None,
+    lod_bias: float | Float[ArrayLike, ""] | None = None,
+    measure: str | None = None,
+    axes: str | None = None,
     mipmap: MipMap | None = None,
     block_size: int | None = None,
 ) -> Float[Array, "h w C"] | tuple[Float[Array, "h w C"], Float[Array, "h w"]]:
@@ -114,8 +123,8 @@ def warp_backward(
     (OpenCV and kornia ignore the sign and show mirrored content there.)
     A singular H gives `border` everywhere.
 
-    With a MIP filter (`"nearest_mipmap"`, `"trilinear"`, `"anisotropic"`,
-    `"ewa"`), each pixel's footprint is the exact Jacobian of p ↦ uv(H⁻¹ p)
+    With a MIP filter (`jaxtex.NearestMipmap`, `Trilinear`, `Anisotropic`,
+    `EWA`), each pixel's footprint is the exact Jacobian of p ↦ uv(H⁻¹ p)
     at that pixel (closed form, `jaxtex.homography_jacobian`), and the
     pyramid is built from `image` on each call unless `mipmap=` is given.
     `supersample=n` averages n×n sub-pixel samples at ((k + ½)/n − ½) offsets,
@@ -125,8 +134,9 @@ def warp_backward(
     - `image`: source `(H, W, C)`, floating point.
     - `H`: `(3, 3)` homography `dst_from_src`.
     - `out_shape`: `(height, width)` of the output (static).
-    - `filter`: `"nearest"`, `"bilinear"`, `"bicubic"` or a MIP filter (see
-      `jaxtex.sample_mipmap`); `wrap`, `border`: as in `jaxtex.remap`.
+    - `filter`: a filter spec or name, with `max_anisotropy`, `lod_bias`,
+      `measure`, `axes` as in `jaxtex.sample_mipmap`; `wrap`, `border`: as
+      in `jaxtex.remap`.
     - `return_mask`: also return the coverage mask `(height, width)`: the part
       of each pixel's (level-0) filter weight that fell inside the source
       image, in [0, 1] (1 inside, 0 where the pixel saw nothing of the
@@ -134,167 +144,175 @@ def warp_backward(
       sub-samples. Fitting multiplies residuals by it — with
       `wrap="clamp"`, since with `"border"` the values of partly covered
       pixels already include the border colour and would bias a fit.
-    - `supersample`, `max_anisotropy`, `lod_bias`, `measure`, `axes`, `mipmap`:
-      anti-aliasing options, as in `jaxtex.sample_mipmap`.
+    - `supersample`, `mipmap`: anti-aliasing options (see above).
     - `block_size`: output pixels processed at a time on the
       filtered/supersampled path: blocks of whole rows, each one vectorized
       pass over all its pixels' samples, run one after another
       (`jax.lax.map`), which bounds peak memory to a few times the output's;
       sub-samples are one pass each, accumulated. Default: 2¹⁶ pixels for
       `"anisotropic"` and `"ewa"`, which skip the probes and scan lines that
-      no pixel of a block needs (so smaller blocks skip more: ×8 anisotropic
-      on the aa_cost checkerboard took 1.45× as long in blocks of 2¹⁸), and
-      2¹⁸ for the others, whose cost per pixel is fixed and whose gathers ran
-      about 10 % faster in the larger blocks (benchmarks/RESULTS.md).
+      no pixel of a block needs, and 2¹⁸ for the others (docs/performance.md,
+      "Block sizes").
 
     **Returns:** the warped `(height, width, C)` image, and the mask if asked.
     """
-    # Jitted as one program: run op by op (a call outside the user's jit), the
-    # MIP filters took 13–19 s of compiling primitives on their first call,
-    # against 1.6–4.6 s for the whole program (64×96×3,
-    # benchmarks/compile_times.py). `out_shape` and the options
-    # are static, the arrays (and `border`, `lod_bias`) traced.
-    return _warp_backward(
-        image, H, _check_out_shape(out_shape), filter=filter, wrap=wrap, border=border, return_mask=return_mask,
-        supersample=supersample, max_anisotropy=max_anisotropy, lod_bias=lod_bias, measure=measure, axes=axes,
-        mipmap=mipmap, block_size=block_size,
-    )  # fmt: skip
+    options = {"max_anisotropy": max_anisotropy, "lod_bias": lod_bias, "measure": measure, "axes": axes}
+    spec = resolve_filter(filter, **options)
+    check_option("wrap", wrap, WRAPS)
+    if block_size is None:
+        block_size = SKIPPING_BLOCK_SIZE if isinstance(spec, (Anisotropic, EWA)) else BLOCK_SIZE
+    supersample = check_positive_int("supersample", supersample)
+    plan = _WarpPlan(_check_out_shape(out_shape), wrap, bool(return_mask), supersample,
+                     check_positive_int("block_size", block_size))  # fmt: skip
+    # Jitted as one program (docs/performance.md, "Jitted programs"): static
+    # in the plan and the spec's static fields, traced in the arrays, the
+    # border and the spec's numbers.
+    return _warp_backward(image, H, border, mipmap, spec, plan)
 
 
-@functools.partial(
-    jax.jit,
-    static_argnames=(
-        "out_shape", "filter", "wrap", "return_mask", "supersample", "max_anisotropy", "measure", "axes",
-        "block_size",
-    ),
-)  # fmt: skip
-def _warp_backward(
-    image, H, out_shape, *, filter, wrap, border, return_mask, supersample, max_anisotropy, lod_bias, measure, axes,
-    mipmap, block_size,
-):  # fmt: skip
-    """`warp_backward`'s program, `out_shape` already checked."""
+# Pixels per block of a warp's filtered path (docs/performance.md, "Block sizes"):
+# filters that skip the work no pixel of a block needs take smaller blocks.
+BLOCK_SIZE = 2**18
+SKIPPING_BLOCK_SIZE = 2**16
+
+
+@functools.partial(jax.jit, static_argnames="plan")
+def _warp_backward(image, H, border, mipmap, spec, plan: _WarpPlan):
+    """`warp_backward`'s program: the plain path, or the filtered one in blocks of rows."""
     image = check_image("image", image)
     H = as_shaped("H", H, (3, 3))
-    check_mip_options(filter, wrap, measure, axes, max_anisotropy)
-    if not (isinstance(supersample, int) and supersample >= 1):
-        raise ValueError(f"`supersample` must be a positive int, got {supersample!r}.")
     dtype = float_dtype(image, H)
     image, H = image.astype(dtype), H.astype(dtype)
     src_from_dst = invert_homography(H)
-    channels = image.shape[2]
-    if filter in FILTERS and supersample == 1:
-        # The plain path: one fused pass over the output.
-        xs, ys = _grid_axes(out_shape, dtype)
-        x, y, _, valid = _preimages(src_from_dst, xs, ys, own_kernels=channels > 1)
-        value, coverage = remap_with_coverage(
-            image, jnp.stack([x, y], axis=-1), valid, filter=filter, wrap=wrap, border=border
-        )
-        return (value, coverage) if return_mask else value
-
-    src_shape = image.shape[:2]
-    if filter not in FILTERS:
-        if mipmap is None:
-            mipmap = build_mipmap(image)
-        check_mipmap(mipmap, channels=channels)
+    if not spec.uses_footprint and plan.supersample == 1:
+        return _plain_warp(image, src_from_dst, border, spec.name, plan)
+    if spec.uses_footprint:
+        mipmap = build_mipmap(image) if mipmap is None else mipmap
+        check_mipmap(mipmap, channels=image.shape[2])
         mipmap = mipmap.astype(dtype)
-        mip_shape = mipmap.shapes[0]
-    border_c = border_vector(border, channels, dtype)
-    n = supersample
+    pull = _Pull(image, mipmap, src_from_dst, border_vector(border, image.shape[2], dtype), spec, plan)
+    samples = _mip_samples if spec.uses_footprint else _level0_samples
+    return _over_blocks(functools.partial(samples, pull), plan, image.shape[2], dtype)
+
+
+def _plain_warp(image, src_from_dst, border, filter_name, plan):
+    """A level-0 filter without sub-samples: one fused pass over the output."""
+    xs, ys = _grid_axes(plan.out_shape, image.dtype)
+    x, y, _, valid = _preimages(src_from_dst, xs, ys, own_kernels=image.shape[2] > 1)
+    value, coverage = remap_with_coverage(
+        image, jnp.stack([x, y], axis=-1), valid, filter=filter_name, wrap=plan.wrap, border=border
+    )
+    return (value, coverage) if plan.return_mask else value
+
+
+class _Pull(NamedTuple):
+    """What every sub-sample of a filtered backward warp reads."""
+
+    image: Array
+    mipmap: MipMap | None
+    src_from_dst: Array
+    border: Array  # (C,)
+    spec: AbstractFilter
+    plan: _WarpPlan
+
+
+def _coverage(pull, x, y, valid):
+    """The level-0 bilinear taps' weight inside the source, or a zero scalar without `return_mask`.
+
+    For another filter only its weights are used, so under jit the bilinear
+    value's gathers are dead code; without `return_mask`, all of it is (and
+    the zero is not carried through the sub-sample loop).
+    """
+    if not pull.plan.return_mask:
+        return jnp.zeros((), pull.image.dtype)
+    _, coverage = remap_with_coverage(pull.image, jnp.stack([x, y], axis=-1), valid, filter="bilinear",
+                                      wrap=pull.plan.wrap, border=pull.border)  # fmt: skip
+    return coverage
+
+
+def _level0_samples(pull, ys, dx, dy):
+    """Value and coverage of one sub-sample (offset dx, dy) of each pixel of rows `ys`, level-0 filter."""
+    xs, _ = _grid_axes(pull.plan.out_shape, pull.image.dtype)
+    x, y, _, valid = _preimages(pull.src_from_dst, xs + dx, ys + dy, own_kernels=pull.image.shape[2] > 1)
+    q = jnp.stack([x, y], axis=-1)
+    value, coverage = remap_with_coverage(pull.image, q, valid, filter=pull.spec.name, wrap=pull.plan.wrap,
+                                          border=pull.border)  # fmt: skip
+    if pull.spec.name != "bilinear":
+        coverage = _coverage(pull, x, y, valid)  # the mask is bilinear's, whatever the filter
+    elif not pull.plan.return_mask:
+        coverage = jnp.zeros((), pull.image.dtype)
+    return value, coverage
+
+
+def _footprint_at(pull, x, y, r):
+    """The `entries` of one sub-sample's footprint in texels of the pyramid's level 0.
+
+    The exact Jacobian of H⁻¹ at the preimage q = (x, y), J_ij = (S_ij − q_i S_2j) / W
+    (`homography_jacobian`, r = 1/W), over n for n×n sub-samples, in source
+    pixels, scaled to the pyramid's level 0 if it is a user's of another size.
+    """
+    src_shape, mip_shape = pull.image.shape[:2], pull.mipmap.shapes[0]
+    S = pull.src_from_dst
+    r = r / pull.plan.supersample
+    rx = r if mip_shape == src_shape else r * (mip_shape[1] / src_shape[1])
+    ry = r if mip_shape == src_shape else r * (mip_shape[0] / src_shape[0])
+    return (
+        (S[0, 0] - x * S[2, 0]) * rx,
+        (S[0, 1] - x * S[2, 1]) * rx,
+        (S[1, 0] - y * S[2, 0]) * ry,
+        (S[1, 1] - y * S[2, 1]) * ry,
+    )
+
+
+def _mip_samples(pull, ys, dx, dy):
+    """Value and coverage of one sub-sample with a MIP filter: x, y, 1/W and the footprint unstacked.
+
+    Not stacked into `(..., 2)` and `(..., 2, 2)` arrays (docs/performance.md,
+    "Unstacked footprints").
+    """
+    xs, _ = _grid_axes(pull.plan.out_shape, pull.image.dtype)
+    x, y, r, valid = _preimages(pull.src_from_dst, xs + dx, ys + dy, own_kernels=True)
+    coverage = _coverage(pull, x, y, valid)
+    height, width = pull.image.shape[:2]
+    value = filtered_lookup(pull.mipmap, to_uv(x, width), to_uv(y, height), _footprint_at(pull, x, y, r),
+                            filter=pull.spec, wrap=pull.plan.wrap, border=pull.border)  # fmt: skip
+    return jnp.where(valid[..., None], value, pull.border), coverage
+
+
+def _pixel_block(samples, first_row, rows, n, dtype):
+    """Value and coverage of rows first_row … first_row + rows − 1: one vectorized pass per sub-sample.
+
+    Sub-samples run one after another, accumulated (docs/performance.md,
+    "Sub-samples accumulated").
+    """
+    ys = first_row.astype(dtype) + jnp.arange(rows, dtype=dtype)
+    if n == 1:
+        return samples(ys, 0, 0)
     offsets = (jnp.arange(n, dtype=dtype) + 0.5) / n - 0.5
-    lod_bias = jnp.asarray(lod_bias, dtype)
-    height, width = out_shape
-    if block_size is None:
-        block_size = 2**16 if filter in ("anisotropic", "ewa") else 2**18
-    blocks, rows = _block_rows(height, width, block_size)
-    xs, _ = _grid_axes(out_shape, dtype)
 
-    def samples(ys, dx, dy):
-        """Value and coverage of one sub-sample (offset dx, dy) of each pixel of the grid (xs, ys)."""
-        if filter not in FILTERS:
-            return mip_samples(ys, dx, dy)
-        x, y, _, valid = _preimages(src_from_dst, xs + dx, ys + dy, own_kernels=channels > 1)
-        q = jnp.stack([x, y], axis=-1)
-        # Coverage: the level-0 bilinear taps' weight inside the source. For
-        # another filter only its weights are used, so under jit the bilinear
-        # value's gathers are dead code; without `return_mask`, all of it is.
-        bilinear, coverage = remap_with_coverage(
-            image, q, valid, filter="bilinear", wrap=wrap, border=border_c
-        )
-        if filter == "bilinear":
-            return bilinear, coverage  # the mask's own lookup is the value: not a second one
-        if not return_mask:
-            coverage = jnp.zeros((), dtype)  # not carried through the sub-sample loop
-        value, _ = remap_with_coverage(image, q, valid, filter=filter, wrap=wrap, border=border_c)
-        return value, coverage
+    def add(k, total):
+        value, coverage = samples(ys, offsets[k % n], offsets[k // n])
+        return total[0] + value, total[1] + coverage
 
-    def mip_samples(ys, dx, dy):
-        """`samples` with a MIP filter: per-pixel x, y, 1/W and the footprint's entries, each unstacked.
+    zero = jax.tree_util.tree_map(jnp.zeros_like, jax.eval_shape(samples, ys, 0.0, 0.0))
+    value, coverage = jax.lax.fori_loop(0, n * n, add, zero)
+    return value / (n * n), coverage / (n * n)
 
-        Not stacked into `(..., 2)` and `(..., 2, 2)` arrays: XLA:CPU writes
-        a stacked array used by several kernels to memory and reads it back
-        (see `jaxtex._footprint.entries`).
-        """
-        x, y, r, valid = _preimages(src_from_dst, xs + dx, ys + dy, own_kernels=True)
-        if return_mask:
-            q = jnp.stack([x, y], axis=-1)
-            _, coverage = remap_with_coverage(image, q, valid, filter="bilinear", wrap=wrap, border=border_c)
-        else:
-            coverage = jnp.zeros((), dtype)  # not carried through the sub-sample loop
-        # Footprint of one sub-sample: the exact Jacobian of H⁻¹ at it,
-        # J_ij = (S_ij − q_i S_2j) / W (`homography_jacobian`), over n, in
-        # source pixels (texels of level 0), scaled to the pyramid's level 0
-        # if it is a user's of another size.
-        r = r / n
-        S = src_from_dst
-        rx = r if mip_shape == src_shape else r * (mip_shape[1] / src_shape[1])
-        ry = r if mip_shape == src_shape else r * (mip_shape[0] / src_shape[0])
-        J = (
-            (S[0, 0] - x * S[2, 0]) * rx,
-            (S[0, 1] - x * S[2, 1]) * rx,
-            (S[1, 0] - y * S[2, 0]) * ry,
-            (S[1, 1] - y * S[2, 1]) * ry,
-        )
-        value = filtered_lookup(
-            mipmap,
-            (x + 0.5) / src_shape[1],
-            (y + 0.5) / src_shape[0],
-            J,
-            filter=filter,
-            max_anisotropy=max_anisotropy,
-            lod_bias=lod_bias,
-            measure=measure,
-            axes=axes,
-            wrap=wrap,
-            border=border_c,
-        )
-        return jnp.where(valid[..., None], value, border_c), coverage
 
-    def block(first_row):
-        """Value and coverage of rows first_row … first_row + rows − 1: one vectorized pass per sub-sample."""
-        ys = first_row.astype(dtype) + jnp.arange(rows, dtype=dtype)
-        if n == 1:
-            return samples(ys, 0, 0)
-
-        # Sub-samples one after another, accumulated: reducing an array of
-        # all of them per pixel (a mean over interleaved axes) ran several
-        # times slower on XLA's CPU backend, and held n² times the memory.
-        def add(k, total):
-            value, coverage = samples(ys, offsets[k % n], offsets[k // n])
-            return total[0] + value, total[1] + coverage
-
-        zero = jax.tree_util.tree_map(jnp.zeros_like, jax.eval_shape(samples, ys, 0.0, 0.0))
-        value, coverage = jax.lax.fori_loop(0, n * n, add, zero)
-        return value / (n * n), coverage / (n * n)
-
+def _over_blocks(samples, plan, channels, dtype):
+    """The whole output, block of rows after block of rows (`jax.lax.map`), as `warp_backward` returns it."""
+    height, width = plan.out_shape
+    blocks, rows = _block_rows(height, width, plan.block_size)
+    block = functools.partial(_pixel_block, samples, rows=rows, n=plan.supersample, dtype=dtype)
     if blocks == 1:
         value, coverage = block(jnp.zeros((), jnp.int32))
     else:
         # Rows past the output in the last block are computed and dropped.
         value, coverage = jax.lax.map(block, jnp.arange(blocks, dtype=jnp.int32) * rows)
         value = value.reshape(blocks * rows, width, channels)[:height]
-        if return_mask:
+        if plan.return_mask:
             coverage = coverage.reshape(blocks * rows, width)[:height]
-    return (value, coverage) if return_mask else value
+    return (value, coverage) if plan.return_mask else value
 
 
 # A splat spreads a point over the destination pixels with the same taps an
@@ -323,8 +341,7 @@ def warp_forward(
     weight where weight > 0 and `border` elsewhere, and the per-pixel weight
     `(height, width)` — zero in the holes, so they are visible.
     """
-    # Jitted as one program, as `warp_backward` is (op by op, its first call
-    # took 3.9 s of compiling primitives, against 1.2 s).
+    # Jitted as one program (docs/performance.md, "Jitted programs").
     return _warp_forward(image, H, _check_out_shape(out_shape), splat=splat, border=border)
 
 

@@ -22,9 +22,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import jaxtex
-from jaxtex._camera import PinholeCamera
-from jaxtex._envmap import _cube_direction, _latlong_direction, _spheremap_direction
-from jaxtex._surfaces import Sphere
+
+PinholeCamera, Sphere = jaxtex.PinholeCamera, jaxtex.Sphere
 
 OPTIONS = ("filter", "max_anisotropy")
 reflect = jax.jit(jaxtex.reflect)
@@ -44,6 +43,29 @@ RNG = np.random.default_rng(0)
 def unit(v):
     v = np.asarray(v, np.float64)
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+# Inverses of the maps, the oracles of the round trips: numpy, from the formulas.
+
+
+def latlong_direction(uv):
+    """The unit direction at lat-long uv: φ = 2πu about z from x, θ = πv from +z."""
+    uv = np.asarray(uv, np.float64)
+    phi, theta = 2 * math.pi * uv[..., 0], math.pi * uv[..., 1]
+    return np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=-1)
+
+
+def spheremap_direction(uv):
+    """The reflection direction (GL eye space) at sphere-map uv inside the disc.
+
+    The map is an orthographic picture of a mirror ball: its normal at uv is
+    n = (2u − 1, 1 − 2v, √(1 − n_x² − n_y²)), and the eye ray (0, 0, −1)
+    reflects to r = (0, 0, −1) − 2 (n·(0, 0, −1)) n.
+    """
+    uv = np.asarray(uv, np.float64)
+    nx, ny = 2 * uv[..., 0] - 1, 1 - 2 * uv[..., 1]
+    n = np.stack([nx, ny, np.sqrt(np.clip(1 - nx * nx - ny * ny, 0, None))], axis=-1)
+    return np.array([0, 0, -1.0]) + 2 * n[..., 2:] * n
 
 
 @jax.jit
@@ -179,13 +201,13 @@ def test_a_latlong_texture_on_the_sphere_is_the_environment_lookup():
 @given(st.floats(0, 0.999), st.floats(0.001, 0.999))
 def test_latlong_round_trip_from_uv(u, v):
     uv = np.array([u, v])
-    np.testing.assert_allclose(latlong_uv(_latlong_direction(jnp.asarray(uv))), uv, atol=1e-12)
+    np.testing.assert_allclose(latlong_uv(latlong_direction(jnp.asarray(uv))), uv, atol=1e-12)
 
 
 def test_latlong_round_trip_from_direction():
     d = np.concatenate([DIRS, unit(SPECIAL_DIRS[:-2])])
     np.testing.assert_allclose(
-        _latlong_direction(latlong_uv(d, world_from_env=ROTATION)), d @ ROTATION, atol=1e-12
+        latlong_direction(latlong_uv(d, world_from_env=ROTATION)), d @ ROTATION, atol=1e-12
     )
 
 
@@ -193,7 +215,7 @@ def test_latlong_texel_centres_read_their_texel():
     h, w, _ = LL.shape
     j, i = np.meshgrid(np.arange(w), np.arange(h))
     uv = np.stack([(j + 0.5) / w, (i + 0.5) / h], axis=-1).reshape(-1, 2)
-    d = 3.0 * np.asarray(_latlong_direction(jnp.asarray(uv)))  # any length
+    d = 3.0 * np.asarray(latlong_direction(jnp.asarray(uv)))  # any length
     for filter in ("nearest", "bilinear", "bicubic"):
         out = in_chunks(functools.partial(sample_latlong, LL, filter=filter), d)
         np.testing.assert_allclose(out, LL.reshape(-1, 3), atol=1e-12)
@@ -336,6 +358,18 @@ GL_TABLE = {
 }
 
 
+def cube_direction(face, uv):
+    """The point of the cube [−1, 1]³ at uv on `face`, by inverting GL_TABLE's linear map r ↦ (sc, tc, ma)."""
+    face, uv = np.asarray(face), np.asarray(uv, np.float64)
+    out = np.empty(uv.shape[:-1] + (3,))
+    for k, (major, table) in GL_TABLE.items():
+        matrix = np.array([table(e) for e in np.eye(3)]).T  # column j: (sc, tc, ma) of axis j
+        target = np.stack([2 * uv[..., 0] - 1, 2 * uv[..., 1] - 1, np.full(uv.shape[:-1], 1.0)], axis=-1)
+        target[..., 2] *= -1 if major[0] == "-" else 1  # ma = ±1, the sign of the major axis
+        out[face == k] = (target @ np.linalg.inv(matrix).T)[face == k]
+    return out
+
+
 def test_cube_face_uv_is_gls_table():
     dirs = 2.5 * RNG.normal(size=(N, 3))
     face, uv = cube_face_uv(dirs)
@@ -360,7 +394,7 @@ def test_cube_face_uv_is_gls_table():
 
 def test_cube_round_trip():
     face, uv = cube_face_uv(DIRS, world_from_env=ROTATION)
-    back = unit(np.asarray(_cube_direction(face, uv)))
+    back = unit(np.asarray(cube_direction(face, uv)))
     np.testing.assert_allclose(back, DIRS @ ROTATION, atol=1e-12)
 
 
@@ -368,7 +402,7 @@ def test_cube_from_function_samples_texel_centres():
     size = FACES.shape[1]
     k, i, j = (a.ravel() for a in np.meshgrid(np.arange(6), np.arange(size), np.arange(size), indexing="ij"))
     uv = np.stack([(j + 0.5) / size, (i + 0.5) / size], axis=-1)
-    centres = unit(np.asarray(_cube_direction(jnp.asarray(k), jnp.asarray(uv))))
+    centres = unit(np.asarray(cube_direction(jnp.asarray(k), jnp.asarray(uv))))
     np.testing.assert_allclose(FACES.reshape(-1, 3), g(centres), atol=1e-12)
     for filter in ("nearest", "bilinear"):  # the lookup at a texel centre reads the texel
         out = in_chunks(functools.partial(sample_cube, FACES, filter=filter), 5 * centres)
@@ -490,7 +524,7 @@ def test_spheremap_round_trip():
     d = np.concatenate([DIRS, unit(SPECIAL_DIRS[[0, 2, 6, 7, 8, 11, 12, 13]])])
     uv = in_chunks(lambda d: spheremap_uv(d, world_from_env=ROTATION), d)
     assert np.all(np.linalg.norm(uv - 0.5, axis=-1) <= 0.5 + 1e-12)
-    np.testing.assert_allclose(_spheremap_direction(jnp.asarray(uv)), d @ ROTATION, atol=1e-9)
+    np.testing.assert_allclose(spheremap_direction(jnp.asarray(uv)), d @ ROTATION, atol=1e-9)
 
 
 SPHERE_MIP = build_mipmap(SPHERE_MAP)
@@ -532,7 +566,7 @@ def test_sample_spheremap_reads_the_image():
     inside = np.linalg.norm(uv - 0.5, axis=-1) < 0.45
     uv, texels = uv[inside][:N], SPHERE_MAP.reshape(-1, 3)[inside][:N]
     assert len(uv) == N
-    d = np.asarray(_spheremap_direction(jnp.asarray(uv)))
+    d = np.asarray(spheremap_direction(jnp.asarray(uv)))
     for filter in ("nearest", "bilinear", "bicubic"):
         np.testing.assert_allclose(sample_spheremap(SPHERE_MAP, d, filter=filter), texels, atol=1e-12)
     zero = np.zeros((N, 3, 2))

@@ -46,7 +46,7 @@ _rng = np.random.default_rng(7)
 TEXTURE = jnp.asarray(_rng.uniform(0.2, 0.9, size=SHAPE + (2,)))
 MIPMAP = jaxtex.build_mipmap(TEXTURE)
 # One channel: the MIP filters fetch each row's two taps by one gather of a
-# texel pair (`_Level.bilinear`), a path of its own to test at every edge.
+# texel pair (`jaxtex._levels.Level.bilinear`), a path of its own to test at every edge.
 MIPMAP_1 = jaxtex.build_mipmap(TEXTURE[..., :1])
 WEIGHTS = jnp.asarray(_rng.normal(size=(P, 2)))  # a generic linear functional of a lookup
 UV = jnp.asarray(_rng.uniform(0.25, 0.75, size=(P, 2)))
@@ -70,12 +70,26 @@ def batch(x):
     return x[np.arange(P) % x.shape[0]]
 
 
+# The options each filter takes (the specs' fields, stated here independently):
+# an option given to a filter that cannot use it is an error.
+OPTIONS_OF = {
+    "nearest_mipmap": ("lod_bias", "measure"),
+    "trilinear": ("lod_bias", "measure"),
+    "anisotropic": ("max_anisotropy", "lod_bias", "axes"),
+    "ewa": ("max_anisotropy", "lod_bias"),
+}
+
+
+def filter_options(filter, *, axes="columns", measure="gl", lod_bias=0.0, max_anisotropy=MAX_ANISOTROPY):
+    """`filter=` and the keyword options of this file's lookups that `filter` takes (the string shorthand)."""
+    given = dict(axes=axes, measure=measure, lod_bias=lod_bias, max_anisotropy=max_anisotropy)
+    return dict(filter=filter, **{option: given[option] for option in OPTIONS_OF.get(filter, ())})
+
+
 @functools.partial(jax.jit, static_argnames=("filter", "axes", "measure", "wrap"))
 def _sample(mipmap, uv, J, *, lod_bias, border, filter, axes, measure, wrap):
-    return jaxtex.sample_mipmap(
-        mipmap, uv, J, filter=filter, max_anisotropy=MAX_ANISOTROPY, lod_bias=lod_bias,
-        measure=measure, axes=axes, wrap=wrap, border=border,
-    )  # fmt: skip
+    options = filter_options(filter, lod_bias=lod_bias, measure=measure, axes=axes)
+    return jaxtex.sample_mipmap(mipmap, uv, J, **options, wrap=wrap, border=border)
 
 
 def sample_with(filter, *, axes="columns", measure="gl", wrap="clamp", lod_bias=0.0, border=0.0):
@@ -648,7 +662,7 @@ def gradient_of(filter, axes):
 
     def f(texture, uv, J):
         mipmap = jaxtex.build_mipmap(texture)
-        value = jaxtex.sample_mipmap(mipmap, uv, J, filter=filter, axes=axes, max_anisotropy=MAX_ANISOTROPY)
+        value = jaxtex.sample_mipmap(mipmap, uv, J, **filter_options(filter, axes=axes))
         return jnp.sum(WEIGHTS * value)
 
     return jax.jit(jax.grad(f, argnums=(0, 1, 2)))
@@ -843,9 +857,14 @@ def test_bad_options_are_refused_with_the_supported_ones():
         jaxtex.sample_mipmap(MIPMAP, uv, J, measure="max")
     with pytest.raises(ValueError, match="'clamp'"):
         jaxtex.sample_mipmap(MIPMAP, uv, J, wrap="wrap")
-    for bad in (0, -2, 2.5, "16", None):
+    for bad in (0, -2, 2.5, "16"):
         with pytest.raises(ValueError, match="max_anisotropy"):
             jaxtex.sample_mipmap(MIPMAP, uv, J, filter="anisotropic", max_anisotropy=bad)
+    # In the string shorthand None means "not given" (the spec's default); a spec refuses it.
+    for bad in (0, -2, 2.5, "16", None):
+        for spec in (jaxtex.Anisotropic, jaxtex.EWA):
+            with pytest.raises(ValueError, match="max_anisotropy"):
+                spec(max_anisotropy=bad)
     with pytest.raises(ValueError, match="'ewa'"):
         jaxtex.warp_backward(TEXTURE, jnp.eye(3), (4, 4), filter="elliptical")
 
@@ -877,14 +896,14 @@ H_OTHER = jaxtex.invert_homography(jnp.array([[1.3, -0.4, 2.0], [0.35, 1.2, -1.0
 @functools.partial(jax.jit, static_argnames=("filter", "supersample"))
 def warp(image, H, *, filter, supersample=1):
     return jaxtex.warp_backward(
-        image, H, OUT, filter=filter, supersample=supersample, max_anisotropy=MAX_ANISOTROPY, border=BORDER
+        image, H, OUT, **filter_options(filter), supersample=supersample, border=BORDER
     )
 
 
 @functools.partial(jax.jit, static_argnames="filter")
 def warp_with(image, H, mipmap, *, filter):
     return jaxtex.warp_backward(
-        image, H, OUT, filter=filter, mipmap=mipmap, max_anisotropy=MAX_ANISOTROPY, border=BORDER
+        image, H, OUT, **filter_options(filter), mipmap=mipmap, border=BORDER
     )
 
 
@@ -913,7 +932,7 @@ def test_warp_gradients_are_finite_across_the_horizon(filter):
     weights = jnp.asarray(np.random.default_rng(3).normal(size=OUT + (2,)))
 
     def loss(image, H):
-        out = jaxtex.warp_backward(image, H, OUT, filter=filter, max_anisotropy=MAX_ANISOTROPY, border=BORDER)
+        out = jaxtex.warp_backward(image, H, OUT, **filter_options(filter), border=BORDER)
         return jnp.sum(out * weights)
 
     d_image, d_H = jax.jit(jax.grad(loss, argnums=(0, 1)))(TEXTURE, H_HORIZON)
@@ -1001,7 +1020,7 @@ def test_warp_blocks_do_not_change_the_result(filter, supersample):
     # anisotropic, so two block layouts, not every layout with both.)
     def run(block_size, return_mask):
         return jaxtex.warp_backward(
-            TEXTURE, H_HORIZON, OUT, filter=filter, supersample=supersample, max_anisotropy=MAX_ANISOTROPY,
+            TEXTURE, H_HORIZON, OUT, **filter_options(filter), supersample=supersample,
             border=BORDER, block_size=block_size, return_mask=return_mask,
         )  # fmt: skip
 
@@ -1020,9 +1039,7 @@ def test_warp_eager_matches_jit():
     # of (test_sample_mipmap_eager_matches_jit, every MIP filter) and to
     # test_warp.py's test_eager_matches_jit (the level-0 filters).
     options = dict(filter="trilinear", supersample=2)
-    eager = jaxtex.warp_backward(
-        TEXTURE, H_HORIZON, OUT, **options, max_anisotropy=MAX_ANISOTROPY, border=BORDER
-    )
+    eager = jaxtex.warp_backward(TEXTURE, H_HORIZON, OUT, **options, border=BORDER)
     np.testing.assert_allclose(eager, warp(TEXTURE, H_HORIZON, **options), rtol=0, atol=1e-12)
 
 
@@ -1161,3 +1178,129 @@ def test_anisotropic_probes_are_continuous_across_texel_lines(wrap, channels, dt
     probes = [(centre + [offset, 0.0] + 0.5) / [WIDTH, HEIGHT] for offset in (-1.5, -0.5, 0.5, 1.5)]
     expected = np.mean([bilinear_on_level(0, probe, mipmap=mipmap, wrap=wrap) for probe in probes], axis=0)
     np.testing.assert_allclose(out, expected, rtol=0, atol=2000 * eps)
+
+
+# --- the filter vocabulary: specs, the string shorthand, options that reach their filter ---------
+
+SPECS = {
+    "nearest": jaxtex.Nearest(),
+    "bilinear": jaxtex.Bilinear(),
+    "bicubic": jaxtex.Bicubic(),
+    "nearest_mipmap": jaxtex.NearestMipmap(lod_bias=0.5, measure="singular"),
+    "trilinear": jaxtex.Trilinear(lod_bias=-0.25, measure="pbrt"),
+    "anisotropic": jaxtex.Anisotropic(max_anisotropy=3, lod_bias=0.5, axes="singular"),
+    "ewa": jaxtex.EWA(max_anisotropy=3, lod_bias=-0.5),
+}
+# The same filters in the string shorthand.
+SHORTHAND = {
+    "nearest": {},
+    "bilinear": {},
+    "bicubic": {},
+    "nearest_mipmap": dict(lod_bias=0.5, measure="singular"),
+    "trilinear": dict(lod_bias=-0.25, measure="pbrt"),
+    "anisotropic": dict(max_anisotropy=3, lod_bias=0.5, axes="singular"),
+    "ewa": dict(max_anisotropy=3, lod_bias=-0.5),
+}
+# An eccentric, rotated footprint at a few scales: every option matters there.
+VOCABULARY_J = np.stack([uv_jacobian_of(rotation(30) @ np.diag([s, s / 4]) @ rotation(10)) for s in
+                         (3.0, 5.0, 6.5, 9.0, 3.0, 5.0, 6.5, 9.0)])  # fmt: skip
+spec_sample = jax.jit(jaxtex.sample_mipmap)  # the spec is a pytree argument
+
+
+def test_a_spec_and_its_string_form_give_the_same_result():
+    for name, spec in SPECS.items():
+        by_spec = spec_sample(MIPMAP, UV, VOCABULARY_J, filter=spec)
+        by_name = jaxtex.sample_mipmap(MIPMAP, UV, VOCABULARY_J, filter=name, **SHORTHAND[name])
+        np.testing.assert_allclose(by_spec, by_name, rtol=0, atol=1e-13, err_msg=name)
+    H = jaxtex.invert_homography(jnp.asarray(SRC_FROM_DST))
+    np.testing.assert_allclose(
+        jaxtex.warp_backward(TEXTURE, H, OUT, filter=SPECS["anisotropic"]),
+        jaxtex.warp_backward(TEXTURE, H, OUT, filter="anisotropic", **SHORTHAND["anisotropic"]),
+        rtol=0, atol=1e-13,
+    )  # fmt: skip
+
+
+def test_every_option_reaches_its_filter():
+    def differs(a, b):
+        return np.abs(np.asarray(spec_sample(MIPMAP, UV, VOCABULARY_J, filter=a))
+                      - np.asarray(spec_sample(MIPMAP, UV, VOCABULARY_J, filter=b))).max() > 1e-4  # fmt: skip
+
+    for spec in (jaxtex.NearestMipmap, jaxtex.Trilinear):
+        assert differs(spec(), spec(lod_bias=0.6)), spec
+        assert differs(spec(), spec(measure="pbrt")), spec
+    assert differs(jaxtex.Trilinear(), jaxtex.Trilinear(measure="singular"))
+    for spec in (jaxtex.Anisotropic, jaxtex.EWA):
+        assert differs(spec(), spec(lod_bias=0.6)), spec
+        assert differs(spec(), spec(lod_bias=-0.6)), spec
+        assert differs(spec(max_anisotropy=4), spec(max_anisotropy=2)), spec
+    assert differs(jaxtex.Anisotropic(), jaxtex.Anisotropic(axes="singular"))
+
+
+def test_an_option_the_filter_cannot_use_is_refused_naming_both():
+    uv, J = UV[:1], SMOOTH[:1]
+    given = dict(max_anisotropy=4, lod_bias=0.5, measure="singular", axes="singular")
+    for name in SPECS:
+        for option, value in given.items():
+            if option in OPTIONS_OF.get(name, ()):
+                continue
+            with pytest.raises(ValueError, match=rf"`{option}` does not apply to filter='{name}'"):
+                jaxtex.sample_mipmap(MIPMAP, uv, J, filter=name, **{option: value})
+            with pytest.raises(ValueError, match=rf"`{option}` does not apply to filter='{name}'"):
+                jaxtex.warp_backward(TEXTURE, jnp.eye(3), (4, 4), filter=name, **{option: value})
+    # A spec carries its own options: options beside it are refused.
+    with pytest.raises(ValueError, match="not both"):
+        jaxtex.sample_mipmap(MIPMAP, uv, J, filter=jaxtex.Trilinear(), lod_bias=0.5)
+    with pytest.raises(ValueError, match="'gl', 'singular', 'pbrt'"):
+        jaxtex.Trilinear(measure="max")
+    with pytest.raises(ValueError, match="'columns', 'singular'"):
+        jaxtex.Anisotropic(axes="svd")
+
+
+def test_specs_are_pytrees_with_static_counts_and_traced_numbers():
+    leaves, treedef = jax.tree_util.tree_flatten(jaxtex.Anisotropic(max_anisotropy=8, lod_bias=0.5))
+    assert leaves == [0.5]
+    assert treedef != jax.tree_util.tree_structure(jaxtex.Anisotropic(max_anisotropy=4, lod_bias=0.5))
+    assert jax.tree_util.tree_leaves(jaxtex.Bilinear()) == []
+    assert jaxtex.Trilinear().uses_footprint and not jaxtex.Bicubic().uses_footprint
+    # One default for max_anisotropy everywhere.
+    assert jaxtex.Anisotropic().max_anisotropy == jaxtex.EWA().max_anisotropy == 16
+    assert jaxtex.Material(filter="ewa").filter == jaxtex.EWA()
+
+
+def test_lod_bias_is_differentiable_and_batches():
+    def f(bias):
+        value = jaxtex.sample_mipmap(MIPMAP, UV, VOCABULARY_J, filter=jaxtex.Trilinear(lod_bias=bias))
+        return jnp.sum(WEIGHTS * value)
+
+    grad = jax.jit(jax.grad(f))(0.3)
+    assert np.isfinite(grad) and grad != 0
+    np.testing.assert_allclose(grad, (f(0.3 + 1e-6) - f(0.3 - 1e-6)) / 2e-6, rtol=1e-5)
+    biases = jnp.asarray([0.0, 0.7, -0.4])
+    batched = jax.vmap(f)(biases)
+    np.testing.assert_allclose(batched, [f(b) for b in biases], rtol=0, atol=1e-12)
+
+
+def test_anisotropic_lod_bias_shifts_the_probes_level():
+    # diag(8, 2): N = 4 probes over the 8-texel major axis at λ = 1 + bias
+    # (GL biases the anisotropic level too); the probe count and spacing stay.
+    J = uv_jacobian_of(np.diag([8.0, 2.0]))
+    expected = np.mean([bilinear_on_level(2, uv) for uv in probes([8 / WIDTH, 0], 4)], axis=0)
+    np.testing.assert_allclose(lookup("anisotropic", UV, J[None], lod_bias=1.0), expected, rtol=0, atol=1e-12)
+    iso = uv_jacobian_of(2**1.5 * np.eye(2))  # λ = 1.5 for trilinear
+    expected = np.mean([lookup("trilinear", uv, iso[None]) for uv in probes([8 / WIDTH, 0], 4)], axis=0)
+    np.testing.assert_allclose(lookup("anisotropic", UV, J[None], lod_bias=0.5), expected, rtol=0, atol=1e-12)
+    # One probe (max_anisotropy=1) is trilinear of P_max, biased alike.
+    one = jaxtex.sample_mipmap(MIPMAP, UV, VOCABULARY_J, filter="anisotropic", max_anisotropy=1, lod_bias=0.7)
+    np.testing.assert_allclose(one, lookup("trilinear", UV, VOCABULARY_J, lod_bias=0.7), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("bias", [-2.0, -0.5, 1.0])
+def test_ewa_lod_bias_scales_the_ellipse_within_the_tap_bound(bias):
+    # EWA with lod_bias b on J is EWA on 2^b J: the brute-force reference sums
+    # over every texel, so a tap past the static bound (ewa_tap_count) would
+    # show as a difference, for negative biases too.
+    uv = np.concatenate([UV[:6], [[0.02, 0.97], [0.9, 0.1]]])
+    J = ewa_cases(30.0)
+    got = lookup("ewa", uv, J, lod_bias=bias)
+    np.testing.assert_allclose(got, lookup("ewa", uv, J * 2**bias), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(got, reference_ewa_batch(uv, J * 2**bias), rtol=0, atol=1e-12)

@@ -23,6 +23,7 @@ from helpers import (
     assert_grad_matches_fd,
     assert_vmap_matches_loop,
     catmull_rom_weights,
+    count_compiles,
     reference_coverage,
     reference_remap,
 )
@@ -405,25 +406,27 @@ def test_eager_matches_jit():
 
 def test_warps_compile_once_per_shape_and_options():
     # warp_backward and warp_forward jit their own programs, static in the
-    # output shape and the options, traced in the arrays: a new border or
-    # lod_bias value reuses the program, a new option compiles another.
-    from jaxtex._warp import _warp_backward, _warp_forward
-
-    def programs_after(call):
-        call()
-        return _warp_backward._cache_size(), _warp_forward._cache_size()
-
-    def backward(**options):
-        return lambda: jaxtex.warp_backward(SMALL, H_SMALL, SMALL_OUT, filter="trilinear", **options)
+    # output shape and the options' names and counts, traced in the arrays:
+    # a new border or lod_bias value (string shorthand or spec alike) reuses
+    # the program, a new max_anisotropy compiles another.
+    def backward(filter="trilinear", **options):
+        return jaxtex.warp_backward(SMALL, H_SMALL, SMALL_OUT, filter=filter, **options)
 
     def forward(border):
-        return lambda: jaxtex.warp_forward(SMALL, H_PUSH_SMALL, list(SMALL_OUT), border=border)
+        return jaxtex.warp_forward(SMALL, H_PUSH_SMALL, list(SMALL_OUT), border=border)
 
-    first = programs_after(backward(border=0.25, lod_bias=0.0))
-    assert programs_after(backward(border=-1.0, lod_bias=0.5)) == first
-    assert programs_after(backward(border=-1.0, lod_bias=0.5, max_anisotropy=3)) == (first[0] + 1, first[1])
-    first = programs_after(forward(0.25))
-    assert programs_after(forward(2.0)) == first
+    backward(border=0.25, lod_bias=0.0)
+    backward("anisotropic", max_anisotropy=3, lod_bias=0.0)
+    forward(0.25)
+    with count_compiles() as compiled:
+        backward(border=-1.0, lod_bias=0.5)
+        backward(jaxtex.Trilinear(lod_bias=-0.75), border=2.0)
+        backward("anisotropic", max_anisotropy=3, lod_bias=1.5, border=0.5)
+        forward(2.0)
+    assert compiled == []
+    with count_compiles() as compiled:
+        backward("anisotropic", max_anisotropy=2, lod_bias=1.5)
+    assert len(compiled) >= 1
 
 
 def test_vmap_matches_loop():
