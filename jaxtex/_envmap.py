@@ -496,11 +496,10 @@ def sample_cube(
       meet there; the lookup is continuous across all 12 edges and 8 corners.
     - `"trilinear"` (needs `d_direction`): seamless bilinear on MIP levels
       ⌊λ⌋ and ⌊λ⌋ + 1 of a per-face box pyramid (`jaxtex.build_mipmap` of each
-      face, built on every call), blended by λ − ⌊λ⌋, with
-      λ = `jaxtex.mip_level` of the footprint on the selected face, J =
-      ∂(s, t)/∂direction · d_direction by `jax.linearize`. Each level is
-      seamless; λ itself may step across an edge, because the two faces'
-      (s, t) meet there with a kink (as on GPUs, which also take λ per face).
+      face, on every call), blended, λ = `jaxtex.mip_level` of the footprint
+      J = ∂(s, t)/∂direction · d_direction on the selected face. Each level is
+      seamless; λ may step across an edge, where the faces' (s, t) meet with
+      a kink (GPUs also take λ per face).
 
     **Arguments:**
     - `faces`: `(6, N, N, C)`, faces in GL's order +X, −X, +Y, −Y, +Z, −Z, each
@@ -517,9 +516,7 @@ def sample_cube(
     """
     spec = resolve_filter(filter, lod_bias=lod_bias, measure=measure, supported=CUBE_FILTERS)
     if spec.uses_footprint and d_direction is None:
-        raise ValueError(
-            "filter='trilinear' needs the footprint `d_direction` (shape (..., 3, 2)); got None."
-        )
+        raise ValueError("filter='trilinear' needs the footprint `d_direction` (..., 3, 2); got None.")
     faces = _check_faces(faces)
     direction, d_direction, world_from_env, dtype = _check_directions(
         direction, d_direction, world_from_env, faces

@@ -9,14 +9,13 @@ In texels of a `(H, W)` texture, row 0 is scaled by W and row 1 by H. The
 derivatives are exact (forward-mode autodiff), not neighbour differences.
 """
 
-import numbers
 from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import as_shaped, check_option, float_dtype, over_points
+from ._checks import as_shaped, check_option, check_positive_int, float_dtype, over_points
 from ._numerics import safe_sqrt
 
 
@@ -86,11 +85,7 @@ def entries(J: Float[Array, "*batch 2 2"]) -> tuple[Array, Array, Array, Array]:
     """(J₀₀, J₀₁, J₁₀, J₁₁) of 2×2 matrices, each `(...)`.
 
     The footprint measures below work on the four entries, so that a warp can
-    pass them as it computes them: a stacked `(..., 2, 2)` footprint, built
-    from per-pixel entries and used by several kernels, is a buffer XLA:CPU
-    writes and reads back per pixel; without it, `warp_backward` with
-    `"nearest_mipmap"` took 0.65–0.83×, `"trilinear"` 0.82–1.0× and
-    `"anisotropic"` 0.85–1.0× the time (benchmarks/RESULTS.md, session 5).
+    pass them as it computes them (docs/performance.md, "Unstacked footprints").
     """
     return J[..., 0, 0], J[..., 0, 1], J[..., 1, 0], J[..., 1, 1]
 
@@ -108,9 +103,7 @@ def column_norms_of_entries(j00, j01, j10, j11):
 
 def squared_column_norms_of_entries(j00, j01, j10, j11):
     """‖J e_x‖², ‖J e_y‖² of the 2×2 matrices with these `entries`."""
-    # Written out, not `jnp.sum(..., axis=-1)`: XLA's CPU backend runs a
-    # reduction over a size-2 axis as a separate kernel, which cost more than
-    # the rest of the level selection of a whole warp.
+    # Written out, not `jnp.sum(..., axis=-1)` (docs/performance.md, "Column norms written out").
     return j00**2 + j10**2, j01**2 + j11**2
 
 
@@ -142,10 +135,7 @@ def log2_clamped(rho, lod_bias, num_levels, *, squared=False):
     spares the caller a square root (a ρ² ≤ 0 then counts as √tiny: λ = −63
     or −511 before the bias).
     """
-    # Not `where(ρ > 0, log2 ρ + bias, 0)`: with the select after the log,
-    # XLA's CPU backend fused the select's condition — and the whole
-    # footprint computation behind it — into every texel gather of a
-    # trilinear lookup, which made a trilinear warp ~3× slower.
+    # Not `where(ρ > 0, log2 ρ + bias, 0)` (docs/performance.md, "The select before the log").
     tiny = jnp.finfo(jnp.result_type(rho)).tiny
     log2 = jnp.log2(jnp.where(rho > 0, rho, tiny))
     return jnp.clip((log2 / 2 if squared else log2) + lod_bias, 0, num_levels - 1)
@@ -159,9 +149,8 @@ def footprint_lod(J, measure: str, lod_bias, num_levels: int):
 def footprint_lod_of_entries(j00, j01, j10, j11, measure: str, lod_bias, num_levels: int):
     """`footprint_lod` of the footprint with entries J₀₀, J₀₁, J₁₀, J₁₁ (see `entries`)."""
     if measure == "gl":
-        # ½ log2 of the larger squared column norm: GL's λ without the two
-        # square roots, which a MIP lookup would otherwise evaluate in the
-        # scalar loop of its texel gathers.
+        # ½ log2 of the larger squared column norm: GL's λ without the two square
+        # roots (docs/performance.md, "Column norms written out").
         rho2 = jnp.maximum(*squared_column_norms_of_entries(j00, j01, j10, j11))
         return log2_clamped(rho2, lod_bias, num_levels, squared=True)
     return log2_clamped(MEASURES[measure](j00, j01, j10, j11), lod_bias, num_levels)
@@ -190,8 +179,9 @@ def mip_level(
     """
     jacobian = as_shaped("jacobian", jacobian, (2, 2), leading=True)
     check_option("measure", measure, MEASURES)
-    if len(texture_shape) != 2 or not all(isinstance(n, numbers.Integral) and n >= 1 for n in texture_shape):
+    if len(texture_shape) != 2:
         raise ValueError(f"`texture_shape` must be (height, width) of positive ints, got {texture_shape!r}.")
+    texture_shape = tuple(check_positive_int("texture_shape", n) for n in texture_shape)
     float_dtype(jacobian)
     levels = num_levels_for(texture_shape) if num_levels is None else num_levels
     return footprint_lod(texel_jacobian(jacobian, texture_shape), measure, lod_bias, levels)

@@ -64,10 +64,8 @@ FILTERS: dict[str, tuple[Callable, int]] = {
 def _mod(i, n):
     """`i mod n` of int32 indices, n > 0 static or traced (a MIP level's size per point).
 
-    Integer division by a traced divisor has no vector instruction (XLA's CPU
-    backend divides element by element: it made a `repeat` lookup at a traced
-    level ~3× slower than at a static one). The quotient is taken in float32
-    instead and corrected once, which is exact for |i| < 2²³ — the indices
+    The quotient is taken in float32 and corrected once (docs/performance.md,
+    "Modulo by a traced size"), which is exact for |i| < 2²³ — the indices
     here are taps of coordinates already reduced to within a few periods.
     """
     if isinstance(n, int):
@@ -110,11 +108,8 @@ def reduce_coordinate(x, n, wrap, radius):
 def take_rows(buffer: Float[Array, "N C"], index: Array) -> Float[Array, "*batch C"]:
     """`buffer[index]`: the rows of an `(N, C)` buffer at int32 indices already in [0, N), any shape.
 
-    One `lax.gather` of whole rows. `buffer.at[iy, ix].get(mode="promise_in_bounds")`
-    on the `(H, W, C)` image gathers the same texels, but still maps negative
-    indices with a select per point and first stacks (iy, ix) into an `(…, 2)`
-    array; and the transpose of a 2-D gather (the image gradient) keeps that
-    stacked index as an extra kernel per tap. The flat row index avoids both.
+    One `lax.gather` of whole rows at a flat row index (docs/performance.md,
+    "Flat row gathers").
     """
     dims = lax.GatherDimensionNumbers(
         offset_dims=(index.ndim,), collapsed_slice_dims=(0,), start_index_map=(0,)
@@ -139,16 +134,9 @@ def take_pairs(buffer: Float[Array, "N C"], index: Array) -> tuple[Float[Array, 
 def weighted(weight: Float[Array, "*batch"], values: Float[Array, "*batch C"]) -> Float[Array, "*batch C"]:
     """`weight[..., None] * values`: values scaled by one weight per point.
 
-    The same product, with a derivative written for XLA:CPU. Reverse mode
-    transposes the broadcast of `weight` into a sum over the minor axis of
-    size C, which XLA:CPU runs several times slower than a sum of C slices;
-    so the tangent repeats `d_weight` over the channels by a concatenate,
-    whose transpose is those slices (∂warp/∂H about a quarter faster,
-    benchmarks/RESULTS.md). The primal keeps the broadcast: a concatenate
-    there would give each channel its own copy of the weight's arithmetic,
-    and copies that XLA compiles apart may round differently (fused
-    multiply-adds), which a tap's index, computed from the same coordinate,
-    cannot follow.
+    The same product, with a derivative written for XLA:CPU: the tangent
+    repeats `d_weight` over the channels by a concatenate, the primal keeps
+    the broadcast (docs/performance.md, "The weight's tangent").
     """
     return weight[..., None] * values
 
@@ -196,6 +184,23 @@ def check_filter_and_wrap(filter: str, wrap: str) -> None:
     check_option("wrap", wrap, WRAPS)
 
 
+def _reduced(x, valid, n, wrap, radius):
+    """`reduce_coordinate` of x (0 where not `valid`), and the whole periods it took off (0 for clamps).
+
+    Invalid points are moved to a harmless spot, so that their (unused) taps
+    and gradients are finite; `interpolate` replaces their value. The periods
+    are put back for the coverage, which is measured before wrapping: a
+    repeated or mirrored copy of the image is not the image. (Rounded: the
+    float difference is an integer only up to rounding.) The clamps' clip
+    keeps every tap that lands inside the image where it was.
+    """
+    unwrapped = jnp.where(valid, x, 0)
+    reduced = reduce_coordinate(unwrapped, n, wrap, radius)
+    if WRAPS[wrap][1] is None:
+        return reduced, 0
+    return reduced, jnp.round(unwrapped - reduced)
+
+
 def interpolate(
     fetch: Callable[[Array, Array], Array],
     x: Float[Array, "*batch"],
@@ -224,22 +229,8 @@ def interpolate(
     # (|X/W| beyond the largest float); periodic wraps would turn it into
     # inf − inf = NaN. It lies at infinity: invalid, like a NaN coordinate.
     valid = valid & jnp.isfinite(x) & jnp.isfinite(y)
-    # Invalid points are moved to a harmless spot, so that their (unused)
-    # taps and gradients are finite; their value is replaced below.
-    x_unwrapped = jnp.where(valid, x, 0)
-    y_unwrapped = jnp.where(valid, y, 0)
-    x = reduce_coordinate(x_unwrapped, width, wrap, radius)
-    y = reduce_coordinate(y_unwrapped, height, wrap, radius)
-    if WRAPS[wrap][1] is None:
-        # The clip keeps every tap that lands inside the image where it was.
-        shift_x = shift_y = 0
-    else:
-        # The whole periods the reduction took off, put back for the coverage,
-        # which is measured before wrapping: a repeated or mirrored copy of the
-        # image is not the image. (Rounded: the float difference is an integer
-        # only up to rounding.)
-        shift_x = jnp.round(x_unwrapped - x)
-        shift_y = jnp.round(y_unwrapped - y)
+    x, shift_x = _reduced(x, valid, width, wrap, radius)
+    y, shift_y = _reduced(y, valid, height, wrap, radius)
     # Each tap's weight, masked to the texels inside the image (and to valid
     # points): with wrap="border" the masked weights gather the image and the
     # rest of the weight goes to the border value, so no per-channel select is
@@ -289,10 +280,7 @@ def remap_with_coverage(
         fetch, source_xy[..., 0], source_xy[..., 1], valid, height, width,
         filter=filter, wrap=wrap, border=border,
     )
-    # A no-op on values. In reverse mode its transpose stands on the cotangent
-    # of `value`, and that changes how XLA:CPU fuses the backward pass: measured
-    # on the 1024² warp, ∂/∂image takes about 16 % less CPU time with it; the
-    # forward pass, ∂/∂H and ∂/∂(image, H) are unchanged (benchmarks/RESULTS.md).
+    # A no-op on values (docs/performance.md, "The optimization barrier").
     return lax.optimization_barrier(value), coverage
 
 

@@ -97,6 +97,16 @@ class _WarpPlan(NamedTuple):
     supersample: int
     block_size: int
 
+    @staticmethod
+    def of(spec, out_shape, wrap, return_mask, supersample, block_size) -> "_WarpPlan":
+        """The options checked, `block_size` defaulted by the filter."""
+        check_option("wrap", wrap, WRAPS)
+        if block_size is None:
+            block_size = SKIPPING_BLOCK_SIZE if isinstance(spec, (Anisotropic, EWA)) else BLOCK_SIZE
+        supersample = check_positive_int("supersample", supersample)
+        block_size = check_positive_int("block_size", block_size)
+        return _WarpPlan(_check_out_shape(out_shape), wrap, bool(return_mask), supersample, block_size)
+
 
 def warp_backward(
     image: Float[ArrayLike, "H W C"],
@@ -138,35 +148,25 @@ def warp_backward(
       `measure`, `axes` as in `jaxtex.sample_mipmap`; `wrap`, `border`: as
       in `jaxtex.remap`.
     - `return_mask`: also return the coverage mask `(height, width)`: the part
-      of each pixel's (level-0) filter weight that fell inside the source
-      image, in [0, 1] (1 inside, 0 where the pixel saw nothing of the
-      source), zero where the preimage is invalid; averaged over
-      sub-samples. Fitting multiplies residuals by it — with
-      `wrap="clamp"`, since with `"border"` the values of partly covered
-      pixels already include the border colour and would bias a fit.
+      of each pixel's (level-0 bilinear) weight that fell inside the source,
+      in [0, 1], zero where the preimage is invalid; averaged over
+      sub-samples. Fitting multiplies residuals by it — with `wrap="clamp"`,
+      since with `"border"` partly covered pixels include the border colour.
     - `supersample`, `mipmap`: anti-aliasing options (see above).
     - `block_size`: output pixels processed at a time on the
       filtered/supersampled path: blocks of whole rows, each one vectorized
       pass over all its pixels' samples, run one after another
       (`jax.lax.map`), which bounds peak memory to a few times the output's;
       sub-samples are one pass each, accumulated. Default: 2¹⁶ pixels for
-      `"anisotropic"` and `"ewa"`, which skip the probes and scan lines that
-      no pixel of a block needs, and 2¹⁸ for the others (docs/performance.md,
+      `"anisotropic"` and `"ewa"`, 2¹⁸ for the others (docs/performance.md,
       "Block sizes").
 
     **Returns:** the warped `(height, width, C)` image, and the mask if asked.
     """
     options = {"max_anisotropy": max_anisotropy, "lod_bias": lod_bias, "measure": measure, "axes": axes}
     spec = resolve_filter(filter, **options)
-    check_option("wrap", wrap, WRAPS)
-    if block_size is None:
-        block_size = SKIPPING_BLOCK_SIZE if isinstance(spec, (Anisotropic, EWA)) else BLOCK_SIZE
-    supersample = check_positive_int("supersample", supersample)
-    plan = _WarpPlan(_check_out_shape(out_shape), wrap, bool(return_mask), supersample,
-                     check_positive_int("block_size", block_size))  # fmt: skip
-    # Jitted as one program (docs/performance.md, "Jitted programs"): static
-    # in the plan and the spec's static fields, traced in the arrays, the
-    # border and the spec's numbers.
+    plan = _WarpPlan.of(spec, out_shape, wrap, return_mask, supersample, block_size)
+    # One jitted program (docs/performance.md, "Jitted programs").
     return _warp_backward(image, H, border, mipmap, spec, plan)
 
 
