@@ -779,3 +779,22 @@ def test_non_finite_directions_give_zero():
     bad = np.array([[np.nan, 0, 1], [np.inf, 0, 0], [0, -np.inf, 1]])
     for out in (sample_latlong(LL, bad), sample_cube(FACES, bad), sample_spheremap(SPHERE_MAP, bad)):
         np.testing.assert_array_equal(out, 0)
+
+
+def test_environment_lookups_take_the_filter_vocabulary():
+    d, dd = DIRS[:2], np.full((2, 3, 2), 0.01)
+    with pytest.raises(ValueError, match="`max_anisotropy` does not apply to filter='trilinear'"):
+        jaxtex.sample_latlong(LL, d, d_direction=dd, filter="trilinear", max_anisotropy=4)
+    with pytest.raises(ValueError, match="`lod_bias` does not apply to filter='bilinear'"):
+        jaxtex.sample_spheremap(SPHERE_MAP, d, lod_bias=0.5)
+    with pytest.raises(ValueError, match="`lod_bias` does not apply to filter='nearest'"):
+        jaxtex.sample_cube(FACES, d, filter="nearest", lod_bias=0.5)
+    with pytest.raises(ValueError, match="not supported here"):
+        jaxtex.sample_cube(FACES, d, d_direction=dd, filter=jaxtex.EWA())
+    with pytest.raises(ValueError, match="'nearest', 'bilinear', 'trilinear'"):
+        jaxtex.sample_cube(FACES, d, d_direction=dd, filter="ewa")
+    np.testing.assert_allclose(
+        jaxtex.sample_cube(FACES, d, d_direction=dd, filter=jaxtex.Trilinear(lod_bias=0.3, measure="pbrt")),
+        jaxtex.sample_cube(FACES, d, d_direction=dd, filter="trilinear", lod_bias=0.3, measure="pbrt"),
+        rtol=0, atol=1e-13,
+    )  # fmt: skip

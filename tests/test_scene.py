@@ -160,3 +160,16 @@ def test_displaced_sphere_silhouette_grows():
     ratio = (math.asin(1.2 / 4) / math.asin(1.0 / 4)) ** 2
     assert counts[1] > counts[0]
     assert abs(counts[1] / counts[0] - ratio) < 0.25
+
+
+def test_material_takes_the_filter_vocabulary():
+    material = jaxtex.Material(filter="anisotropic", max_anisotropy=8, lod_bias=0.5)
+    assert material.filter == jaxtex.Anisotropic(max_anisotropy=8, lod_bias=0.5)
+    assert jaxtex.Material(filter="anisotropic").filter.max_anisotropy == 16  # one default everywhere
+    assert jaxtex.Material(filter=jaxtex.Trilinear(lod_bias=1.0)).filter.lod_bias == 1.0
+    with pytest.raises(ValueError, match="`lod_bias` does not apply to filter='bilinear'"):
+        jaxtex.Material(lod_bias=0.5)
+    with pytest.raises(ValueError, match="`measure` does not apply to filter='ewa'"):
+        jaxtex.Material(filter="ewa", measure="gl")
+    with pytest.raises(ValueError, match="not both"):
+        jaxtex.Material(filter=jaxtex.EWA(), max_anisotropy=4)
