@@ -317,7 +317,7 @@ def test_mirror_sphere_reflects_the_environment():
 
     shade = jax.jit(jax.vmap(shade, in_axes=(0, None, None)))
     # numpy: |o + t d − c|² = r², the nearer root; n = (P − c)/r; r = d − 2 (d·n) n.
-    o = np.asarray(camera.centre)
+    o = np.asarray(camera.center)
     d = np.asarray(jax.jit(jax.vmap(camera.ray))(jnp.asarray(pixels))[1])
     oc = o - centre
     b, c = d @ oc, oc @ oc - radius**2
