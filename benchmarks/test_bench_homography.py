@@ -1,8 +1,11 @@
 """Homographies in bulk: 10,000 quads → H, and 10,000 DLT problems of 4 and 50 points.
 
+    .venv/bin/python benchmarks/test_bench_homography.py [--quick]   # markdown tables (run.py)
+    .venv/bin/python -m pytest benchmarks/test_bench_homography.py --benchmark-only
+
 Peers compute the same map (`dst_from_src`, (x, y) pixels, scaled so that
-H[2, 2] = 1): each test checks that its peer maps test points where jaxtex's
-H maps them, then times it.
+H[2, 2] = 1): each case is checked to map test points where jaxtex's H maps
+them, then timed.
 
 - quad → quad: `jax.vmap(jaxtex.quad_to_quad)` (closed form), kornia's batched
   `get_perspective_transform` (also a closed form), and a loop of
@@ -15,24 +18,23 @@ H maps them, then times it.
   correspondences, so all estimators agree.
 
 Known XLA:CPU pitfall: vmapped batched linalg (`eigh`) has been seen to
-deadlock at batch ≥ 8192. Not reproduced with jaxlib 0.10.2 on the machine
-of RESULTS.md (batch 10,000, 4 and 50 points, 6 × 200 calls); if this file
-hangs in `test_dlt_jaxtex`, that is it — run it with a smaller BATCH.
+deadlock at batch ≥ 8192 (not reproduced with jaxlib 0.10.2); if this file
+hangs in the jaxtex DLT case, that is it — run it with a smaller BATCH.
 """
 
-import cv2
 import jax
 import jax.numpy as jnp
-import kornia
 import numpy as np
 import pytest
-import torch
 
+import common
 import jaxtex
+from common import Case
 
 BATCH = 10_000
 _SQUARE = np.array([[0, 0], [511, 0], [511, 511], [0, 511]], np.float64)
 TOL_PX = 1e-2  # float32, coordinates up to ~600 px
+GROUP_QUADS = "10,000 quads -> H (f32)"
 
 
 def _convex(quads):
@@ -43,23 +45,28 @@ def _convex(quads):
     return np.all(cross > 1.0, axis=1) | np.all(cross < -1.0, axis=1)
 
 
-def _map(H, points):
-    """Map (B, N, 2) points through (B, 3, 3) H in float64."""
-    H = np.asarray(H, np.float64)
-    p = np.concatenate([points, np.ones(points.shape[:-1] + (1,))], axis=-1) @ np.swapaxes(H, 1, 2)
-    return p[..., :2] / p[..., 2:]
-
-
-def _agree(H, reference, points):
-    err = np.abs(_map(H, points) - _map(reference, points)).max()
+def check(problem, H):
+    """H maps the problem's test points where jaxtex's H does; no extra cells."""
+    points, reference = problem["points"], problem["reference"]
+    err = np.abs(common.map_points(np.asarray(H), points) - common.map_points(reference, points)).max()
     assert err < TOL_PX, err
+    return {}
+
+
+def _torch(problem):
+    import torch
+
+    return torch.from_numpy(problem["src"]), torch.from_numpy(problem["dst"])
+
+
+def _tensor(t):
+    return t.numpy()
 
 
 # ---------------------------------------------------------------- quad → quad
 
 
-@pytest.fixture(scope="module")
-def quads():
+def quads_problem():
     rng = np.random.default_rng(2)
 
     def draw():
@@ -72,50 +79,45 @@ def quads():
     src_j, dst_j = jnp.asarray(src), jnp.asarray(dst)
     reference = np.asarray(f(src_j, dst_j))
     # The corners must land on the destination corners; test points: corners and centroid.
-    assert np.abs(_map(reference, src.astype(np.float64)) - dst).max() < TOL_PX
+    assert np.abs(common.map_points(reference, src.astype(np.float64)) - dst).max() < TOL_PX
     points = np.concatenate([src, src.mean(axis=1, keepdims=True)], axis=1).astype(np.float64)
     return dict(src=src, dst=dst, f=f, src_j=src_j, dst_j=dst_j, reference=reference, points=points)
 
 
-GROUP_QUADS = "10,000 quads -> H (f32)"
+def _kornia_quads(p):
+    import kornia
+    import torch
 
-
-@pytest.mark.benchmark(group=GROUP_QUADS)
-def test_quads_jaxtex(bench, quads):
-    f, src, dst = quads["f"], quads["src_j"], quads["dst_j"]
-    _agree(f(src, dst), quads["reference"], quads["points"])
-    bench(lambda: f(src, dst).block_until_ready(), 200, "jaxtex")
-
-
-@pytest.mark.benchmark(group=GROUP_QUADS)
-def test_quads_kornia(bench, quads):
-    src, dst = torch.from_numpy(quads["src"]), torch.from_numpy(quads["dst"])  # (B, 4, 2) float32
+    src, dst = _torch(p)  # (B, 4, 2) float32
 
     def run():
         with torch.inference_mode():
             return kornia.geometry.transform.get_perspective_transform(src, dst)
 
-    _agree(run().numpy(), quads["reference"], quads["points"])
-    bench(run, 200, "kornia")
+    return run
 
 
-@pytest.mark.benchmark(group=GROUP_QUADS)
-def test_quads_opencv(bench, quads):
-    src, dst = quads["src"], quads["dst"]
+def _opencv_quads(p):
+    import cv2
 
-    def run():
-        return np.stack([cv2.getPerspectiveTransform(s, d) for s, d in zip(src, dst)])
+    src, dst = p["src"], p["dst"]
+    return lambda: np.stack([cv2.getPerspectiveTransform(s, d) for s, d in zip(src, dst)])
 
-    _agree(run(), quads["reference"], quads["points"])
-    bench(run, 30, "opencv")
+
+QUADS = {
+    "`vmap(quad_to_quad)`": Case("jaxtex", lambda p: common.ready(p["f"], p["src_j"], p["dst_j"])),
+    "`get_perspective_transform`": Case("kornia", _kornia_quads, ("kornia", "torch"), _tensor),
+    "loop of `cv2.getPerspectiveTransform`": Case("opencv", _opencv_quads, ("cv2",)),
+}
+QUAD_ROUNDS = {"jaxtex": 200, "kornia": 200, "opencv": 30}
 
 
 # ---------------------------------------------------------------- points → H (DLT)
 
 
-def _problems(n, seed):
+def dlt_problem(n):
     """BATCH exact correspondence sets of n points through random perspective H (w > 0 throughout)."""
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(3 + n)
     if n == 4:  # four random points are often nearly collinear: use jittered square corners
         src = _SQUARE + rng.uniform(-120, 120, (BATCH, 4, 2))
     else:
@@ -123,50 +125,83 @@ def _problems(n, seed):
     H = np.eye(3) + rng.normal(0, 0.1, (BATCH, 3, 3))
     H[:, 2, :2] = rng.uniform(-3e-4, 3e-4, (BATCH, 2))
     H[:, :2, 2] = rng.uniform(-50, 50, (BATCH, 2))
-    dst = _map(H, src)
-    return src.astype(np.float32), dst.astype(np.float32)
-
-
-@pytest.fixture(scope="module", params=[4, 50], ids=lambda n: f"{n}pts")
-def dlt(request):
-    n = request.param
-    src, dst = _problems(n, seed=3 + n)
+    src, dst = src.astype(np.float32), common.map_points(H, src).astype(np.float32)
     f = jax.jit(jax.vmap(jaxtex.homography_from_points))
     src_j, dst_j = jnp.asarray(src), jnp.asarray(dst)
     reference = np.asarray(f(src_j, dst_j))
-    assert np.abs(_map(reference, src.astype(np.float64)) - dst).max() < TOL_PX
+    assert np.abs(common.map_points(reference, src.astype(np.float64)) - dst).max() < TOL_PX
     return dict(n=n, src=src, dst=dst, f=f, src_j=src_j, dst_j=dst_j, reference=reference,
                 points=src.astype(np.float64))  # fmt: skip
 
 
-def _group(dlt):
+def _kornia_dlt(solver):
+    def build(p):
+        import kornia
+        import torch
+
+        src, dst = _torch(p)
+
+        def run():
+            with torch.inference_mode():
+                return kornia.geometry.homography.find_homography_dlt(src, dst, solver=solver)
+
+        return run
+
+    return build
+
+
+def _opencv_dlt(p):
+    import cv2
+
+    src, dst = p["src"], p["dst"]
+    return lambda: np.stack([cv2.findHomography(s, d, method=0)[0] for s, d in zip(src, dst)])
+
+
+DLT = {
+    "`vmap(homography_from_points)`": Case("jaxtex", lambda p: common.ready(p["f"], p["src_j"], p["dst_j"])),
+    '`find_homography_dlt(solver="svd")`': Case("kornia", _kornia_dlt("svd"), ("kornia", "torch"), _tensor),
+    '`find_homography_dlt(solver="lu")`': Case("kornia", _kornia_dlt("lu"), ("kornia", "torch"), _tensor),
+    "loop of `cv2.findHomography(method=0)`": Case("opencv", _opencv_dlt, ("cv2",)),
+}
+DLT_ROUNDS = {"jaxtex": 40, "kornia": 20, "opencv": 5}
+
+
+# ---------------------------------------------------------------- pytest-benchmark
+
+
+@pytest.fixture(scope="module")
+def quads():
+    return quads_problem()
+
+
+@pytest.fixture(scope="module", params=[4, 50], ids=lambda n: f"{n}pts")
+def dlt(request):
+    return dlt_problem(request.param)
+
+
+@pytest.mark.benchmark(group=GROUP_QUADS)
+@pytest.mark.parametrize("name", QUADS)
+def test_quads(bench, quads, name):
+    bench(QUADS[name], quads, check, QUAD_ROUNDS[QUADS[name].peer])
+
+
+@pytest.mark.parametrize("name", DLT)
+def test_dlt(bench, dlt, name):
     # One group per problem size (a marker cannot see the fixture's param).
-    return f"10,000 DLT problems of {dlt['n']} points -> H (f32)"
+    group = f"10,000 DLT problems of {dlt['n']} points -> H (f32)"
+    bench(DLT[name], dlt, check, DLT_ROUNDS[DLT[name].peer], group)
 
 
-def test_dlt_jaxtex(bench, dlt):
-    f, src, dst = dlt["f"], dlt["src_j"], dlt["dst_j"]
-    _agree(f(src, dst), dlt["reference"], dlt["points"])
-    bench(lambda: f(src, dst).block_until_ready(), 40, "jaxtex", _group(dlt))
+def main():
+    args = common.script_args(__doc__.split("\n")[0])
+    opencv = "loop of `cv2.getPerspectiveTransform`"
+    lines = common.compare(f"{BATCH:,} quads → H (float32)", quads_problem(), QUADS, check,
+                           rounds=args.rounds, baseline=opencv)  # fmt: skip
+    for n in (4, 50):
+        lines += common.compare(f"{BATCH:,} DLT problems of {n} points → H (float32)", dlt_problem(n), DLT, check,
+                                rounds=args.rounds, baseline="loop of `cv2.findHomography(method=0)`")  # fmt: skip
+    print("\n".join(lines))
 
 
-@pytest.mark.parametrize("solver", ["svd", "lu"])
-def test_dlt_kornia(bench, dlt, solver):
-    src, dst = torch.from_numpy(dlt["src"]), torch.from_numpy(dlt["dst"])
-
-    def run():
-        with torch.inference_mode():
-            return kornia.geometry.homography.find_homography_dlt(src, dst, solver=solver)
-
-    _agree(run().numpy(), dlt["reference"], dlt["points"])
-    bench(run, 20, f"kornia ({solver})", _group(dlt))
-
-
-def test_dlt_opencv(bench, dlt):
-    src, dst = dlt["src"], dlt["dst"]
-
-    def run():
-        return np.stack([cv2.findHomography(s, d, method=0)[0] for s, d in zip(src, dst)])
-
-    _agree(run(), dlt["reference"], dlt["points"])
-    bench(run, 5, "opencv", _group(dlt))
+if __name__ == "__main__":
+    main()

@@ -1,11 +1,14 @@
 """Bilinear backward warp through a non-affine homography: jaxtex vs OpenCV, kornia, scikit-image.
 
+    .venv/bin/python benchmarks/test_bench_warp.py [--quick]     # markdown tables (run.py)
+    .venv/bin/python -m pytest benchmarks/test_bench_warp.py --benchmark-only
+
 Every peer computes the same thing — for each destination pixel p, the
 bilinear sample of the source at H⁻¹p, zero outside — with the same
 `H = dst_from_src` in pixels, (x, y) = (column, row), pixel centres on the
-integers. Each test first checks (cheaply) that its peer's output equals
-jaxtex's on interior pixels (where all four bilinear taps lie inside the
-source, so border handling plays no part), then times it.
+integers. Each case is first checked against jaxtex's output on interior
+pixels (where all four bilinear taps lie inside the source, so border
+handling plays no part), then timed.
 
 Conventions written out once, here:
 
@@ -21,28 +24,22 @@ Conventions written out once, here:
   it takes the *inverse* map output → input, in the same (col, row) pixels.
 """
 
-import cv2
 import jax
 import jax.numpy as jnp
-import kornia
 import numpy as np
 import pytest
-import skimage.transform
-import torch
 
+import common
 import jaxtex
+from common import Case
 
-SIZE = 1024
-BATCH, BATCH_SIZE = 16, 256
-CHANNELS = 3
-# Rounds per benchmark, sized to a few seconds each on a 2-core CPU.
+SIZE = common.WARP_SIZE
+BATCH, BATCH_SIZE, CHANNELS = 16, 256, 3
+# pytest-benchmark rounds per case, sized to a few seconds each on a 2-core CPU.
 ROUNDS = {"jaxtex": 100, "opencv": 200, "kornia": 40, "skimage": 30}
 ATOL = 2e-3  # float32 coordinates near 10³ px are exact to ~1e-4 px; values are in [0, 1]
-
-
-def _homography(size, corners_to):
-    src = np.array([[0, 0], [size - 1, 0], [size - 1, size - 1], [0, size - 1]], np.float32)
-    return np.array(jaxtex.quad_to_quad(jnp.asarray(src), jnp.asarray(corners_to, jnp.float32)))  # writable copy
+GROUP = "warp 1024x1024x3 f32 bilinear"
+GROUP_BATCH = "warp batch 16x256x256x3 f32 bilinear"
 
 
 def _interior(H, out_shape, src_shape):
@@ -65,59 +62,50 @@ def _kornia_normalized(H, src_shape, dst_shape):
     return N(*dst_shape) @ H.astype(np.float64) @ np.linalg.inv(N(*src_shape))
 
 
-def _agree(out, reference, interior):
-    out = np.asarray(out)
-    assert out.shape == reference.shape
+def check(problem, out):
+    """The peer's output equals jaxtex's on interior pixels; no extra cells."""
+    out, reference, interior = np.asarray(out), problem["reference"], problem["interior"]
+    assert out.shape == reference.shape, (out.shape, reference.shape)
     assert interior.mean() > 0.5
     err = np.abs(out - reference)[interior].max()
     assert err < ATOL, err
+    return {}
 
 
 # ---------------------------------------------------------------- one 1024² image
 
 
-@pytest.fixture(scope="module")
-def single():
-    rng = np.random.default_rng(0)
-    image = rng.random((SIZE, SIZE, CHANNELS), dtype=np.float32)
-    # Image corners to a quad in perspective (Δ3 ≠ 0: not affine).
-    H = _homography(SIZE, [[60, 30], [980, 110], [1010, 990], [20, 900]])
-    assert abs(H[2, 0]) + abs(H[2, 1]) > 1e-5
+def single_problem():
+    image, H = common.warp_problem()
     warp = jax.jit(lambda im, H: jaxtex.warp_backward(im, H, (SIZE, SIZE)))
     image_j, H_j = jnp.asarray(image), jnp.asarray(H)
-    reference = np.asarray(warp(image_j, H_j))  # also compiles
     return dict(
-        image=image, H=H, warp=warp, image_j=image_j, H_j=H_j, reference=reference,
+        image=image, H=H, warp=warp, image_j=image_j, H_j=H_j, reference=np.asarray(warp(image_j, H_j)),
         interior=_interior(H, (SIZE, SIZE), image.shape[:2]),
     )  # fmt: skip
 
 
-@pytest.mark.benchmark(group="warp 1024x1024x3 f32 bilinear")
-def test_warp_jaxtex(bench, single):
-    warp, image, H = single["warp"], single["image_j"], single["H_j"]
-    _agree(warp(image, H), single["reference"], single["interior"])
-    bench(lambda: warp(image, H).block_until_ready(), ROUNDS["jaxtex"], "jaxtex")
+def _jaxtex(p):
+    return common.ready(p["warp"], p["image_j"], p["H_j"])
 
 
-@pytest.mark.benchmark(group="warp 1024x1024x3 f32 bilinear")
-def test_warp_opencv(bench, single):
-    image, H = single["image"], single["H"].astype(np.float64)
+def _opencv(p):
+    import cv2
 
-    def run():
-        return cv2.warpPerspective(
-            image, H, (SIZE, SIZE), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
-        )
-
-    _agree(run(), single["reference"], single["interior"])
-    bench(run, ROUNDS["opencv"], "opencv")
+    image, H = p["image"], p["H"].astype(np.float64)
+    return lambda: cv2.warpPerspective(
+        image, H, (SIZE, SIZE), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+    )
 
 
-@pytest.mark.benchmark(group="warp 1024x1024x3 f32 bilinear")
-def test_warp_kornia(bench, single):
-    image = torch.from_numpy(single["image"]).permute(2, 0, 1)[None].contiguous()  # NCHW
-    M = torch.from_numpy(single["H"])[None]  # (1, 3, 3) float32, pixels, dst_from_src
+def _kornia(p):
+    import kornia
+    import torch
+
+    image = torch.from_numpy(p["image"]).permute(2, 0, 1)[None].contiguous()  # NCHW
+    M = torch.from_numpy(p["H"])[None]  # (1, 3, 3) float32, pixels, dst_from_src
     normalized = kornia.geometry.conversions.normalize_homography(M, (SIZE, SIZE), (SIZE, SIZE))
-    np.testing.assert_allclose(normalized[0].numpy(), _kornia_normalized(single["H"], (SIZE,) * 2, (SIZE,) * 2),
+    np.testing.assert_allclose(normalized[0].numpy(), _kornia_normalized(p["H"], (SIZE,) * 2, (SIZE,) * 2),
                                rtol=1e-5, atol=1e-7)  # fmt: skip
 
     def run():
@@ -126,71 +114,69 @@ def test_warp_kornia(bench, single):
                 image, M, (SIZE, SIZE), mode="bilinear", padding_mode="zeros", align_corners=True
             )
 
-    _agree(run()[0].permute(1, 2, 0).numpy(), single["reference"], single["interior"])
-    bench(run, ROUNDS["kornia"], "kornia")
+    return run
 
 
-@pytest.mark.benchmark(group="warp 1024x1024x3 f32 bilinear")
-def test_warp_skimage(bench, single):
-    image = single["image"]
-    inverse = np.linalg.inv(single["H"].astype(np.float64))  # src_from_dst
+def _skimage(p):
+    import skimage.transform
 
-    def run():
-        return skimage.transform.warp(image, inverse, output_shape=(SIZE, SIZE), order=1, mode="constant", cval=0.0)
+    image, inverse = p["image"], np.linalg.inv(p["H"].astype(np.float64))  # src_from_dst
+    return lambda: skimage.transform.warp(
+        image, inverse, output_shape=(SIZE, SIZE), order=1, mode="constant", cval=0.0
+    )
 
-    out = run()
-    assert out.dtype == np.float32
-    _agree(out, single["reference"], single["interior"])
-    bench(run, ROUNDS["skimage"], "skimage")
+
+def _float32(out):
+    assert out.dtype == np.float32, out.dtype
+    return out
+
+
+SINGLE = {
+    "`warp_backward`": Case("jaxtex", _jaxtex),
+    "`cv2.warpPerspective`": Case("opencv", _opencv, ("cv2",)),
+    "`warp_perspective`": Case("kornia", _kornia, ("kornia", "torch"), lambda t: t[0].permute(1, 2, 0).numpy()),
+    "`skimage.transform.warp`": Case("skimage", _skimage, ("skimage",), _float32),
+}
 
 
 # ------------------------------------------------------ a batch of 16 × 256², one H each
 
 
-@pytest.fixture(scope="module")
-def batch():
+def batch_problem():
     rng = np.random.default_rng(1)
     images = rng.random((BATCH, BATCH_SIZE, BATCH_SIZE, CHANNELS), dtype=np.float32)
     n = BATCH_SIZE - 1
     square = np.array([[0, 0], [n, 0], [n, n], [0, n]], np.float64)
-    Hs = np.stack([_homography(BATCH_SIZE, square + rng.uniform(-30, 30, (4, 2))) for _ in range(BATCH)])
+    Hs = np.stack([common.corners_homography(BATCH_SIZE, square + rng.uniform(-30, 30, (4, 2)))
+                   for _ in range(BATCH)])  # fmt: skip
     warp = jax.jit(jax.vmap(lambda im, H: jaxtex.warp_backward(im, H, (BATCH_SIZE, BATCH_SIZE))))
     images_j, Hs_j = jnp.asarray(images), jnp.asarray(Hs)
-    reference = np.asarray(warp(images_j, Hs_j))
     interior = np.stack([_interior(H, (BATCH_SIZE,) * 2, (BATCH_SIZE,) * 2) for H in Hs])
-    return dict(images=images, Hs=Hs, warp=warp, images_j=images_j, Hs_j=Hs_j, reference=reference,
-                interior=interior)  # fmt: skip
+    return dict(images=images, Hs=Hs, warp=warp, images_j=images_j, Hs_j=Hs_j,
+                reference=np.asarray(warp(images_j, Hs_j)), interior=interior)  # fmt: skip
 
 
-GROUP_BATCH = "warp batch 16x256x256x3 f32 bilinear"
+def _jaxtex_batch(p):
+    return common.ready(p["warp"], p["images_j"], p["Hs_j"])
 
 
-@pytest.mark.benchmark(group=GROUP_BATCH)
-def test_warp_batch_jaxtex(bench, batch):
-    warp, images, Hs = batch["warp"], batch["images_j"], batch["Hs_j"]
-    _agree(warp(images, Hs), batch["reference"], batch["interior"])
-    bench(lambda: warp(images, Hs).block_until_ready(), ROUNDS["jaxtex"], "jaxtex")
+def _opencv_batch(p):
+    import cv2
 
-
-@pytest.mark.benchmark(group=GROUP_BATCH)
-def test_warp_batch_opencv(bench, batch):
-    images, Hs = batch["images"], batch["Hs"].astype(np.float64)
+    images, Hs = p["images"], p["Hs"].astype(np.float64)
     dsize = (BATCH_SIZE, BATCH_SIZE)  # (width, height)
-
-    def run():
-        return np.stack([
-            cv2.warpPerspective(im, H, dsize, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-            for im, H in zip(images, Hs)
-        ])  # fmt: skip
-
-    _agree(run(), batch["reference"], batch["interior"])
-    bench(run, ROUNDS["opencv"], "opencv")
+    return lambda: np.stack([
+        cv2.warpPerspective(im, H, dsize, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        for im, H in zip(images, Hs)
+    ])  # fmt: skip
 
 
-@pytest.mark.benchmark(group=GROUP_BATCH)
-def test_warp_batch_kornia(bench, batch):
-    images = torch.from_numpy(batch["images"]).permute(0, 3, 1, 2).contiguous()  # NCHW
-    M = torch.from_numpy(batch["Hs"])  # (16, 3, 3), one per image
+def _kornia_batch(p):
+    import kornia
+    import torch
+
+    images = torch.from_numpy(p["images"]).permute(0, 3, 1, 2).contiguous()  # NCHW
+    M = torch.from_numpy(p["Hs"])  # (16, 3, 3), one per image
 
     def run():
         with torch.inference_mode():
@@ -198,20 +184,61 @@ def test_warp_batch_kornia(bench, batch):
                 images, M, (BATCH_SIZE, BATCH_SIZE), mode="bilinear", padding_mode="zeros", align_corners=True
             )
 
-    _agree(run().permute(0, 2, 3, 1).numpy(), batch["reference"], batch["interior"])
-    bench(run, ROUNDS["kornia"], "kornia")
+    return run
+
+
+def _skimage_batch(p):
+    import skimage.transform
+
+    images, inverses = p["images"], np.linalg.inv(p["Hs"].astype(np.float64))
+    return lambda: np.stack([
+        skimage.transform.warp(im, G, output_shape=(BATCH_SIZE,) * 2, order=1, mode="constant", cval=0.0)
+        for im, G in zip(images, inverses)
+    ])  # fmt: skip
+
+
+BATCHED = {
+    "`vmap(warp_backward)`": Case("jaxtex", _jaxtex_batch),
+    "loop of `cv2.warpPerspective`": Case("opencv", _opencv_batch, ("cv2",)),
+    "batched `warp_perspective`": Case("kornia", _kornia_batch, ("kornia", "torch"),
+                                       lambda t: t.permute(0, 2, 3, 1).numpy()),  # fmt: skip
+    "loop of `skimage.transform.warp`": Case("skimage", _skimage_batch, ("skimage",)),
+}
+
+
+# ---------------------------------------------------------------- pytest-benchmark
+
+
+@pytest.fixture(scope="module")
+def single():
+    return single_problem()
+
+
+@pytest.fixture(scope="module")
+def batch():
+    return batch_problem()
+
+
+@pytest.mark.benchmark(group=GROUP)
+@pytest.mark.parametrize("name", SINGLE)
+def test_warp(bench, single, name):
+    bench(SINGLE[name], single, check, ROUNDS[SINGLE[name].peer])
 
 
 @pytest.mark.benchmark(group=GROUP_BATCH)
-def test_warp_batch_skimage(bench, batch):
-    images = batch["images"]
-    inverses = np.linalg.inv(batch["Hs"].astype(np.float64))
+@pytest.mark.parametrize("name", BATCHED)
+def test_warp_batch(bench, batch, name):
+    bench(BATCHED[name], batch, check, ROUNDS[BATCHED[name].peer])
 
-    def run():
-        return np.stack([
-            skimage.transform.warp(im, G, output_shape=(BATCH_SIZE,) * 2, order=1, mode="constant", cval=0.0)
-            for im, G in zip(images, inverses)
-        ])  # fmt: skip
 
-    _agree(run(), batch["reference"], batch["interior"])
-    bench(run, ROUNDS["skimage"], "skimage")
+def main():
+    args = common.script_args(__doc__.split("\n")[0])
+    lines = common.compare(f"{SIZE}²×3 float32, one image", single_problem(), SINGLE, check,
+                           rounds=args.rounds, baseline="`cv2.warpPerspective`")  # fmt: skip
+    lines += common.compare(f"{BATCH} × {BATCH_SIZE}²×3 float32, one H each", batch_problem(), BATCHED, check,
+                            rounds=args.rounds, baseline="loop of `cv2.warpPerspective`")  # fmt: skip
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
