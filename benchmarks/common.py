@@ -136,7 +136,11 @@ def machine_lines(info: dict[str, Any], load_at_end: tuple[float, ...] | None = 
         "- threads: " + (", ".join(f"{k} {v}" for k, v in info["threads"].items()) or "defaults"),
         f"- run: {info['date']}; {load}",
         f"- jaxtex: commit {info['commit'][:10]}"
-        + (f", with uncommitted changes to {', '.join(changed)}" if changed else ", no uncommitted changes in jaxtex/")
+        + (
+            f", with uncommitted changes to {', '.join(changed)}"
+            if changed
+            else ", no uncommitted changes in jaxtex/"
+        )
         + f" (imported from `{info['jaxtex_path']}`)",
     ]
 
@@ -188,7 +192,9 @@ def time_calls(calls: dict[Hashable, Callable[[], Any]], rounds: int, inner_s: f
             wall[key].append((time.perf_counter() - t0) / inner[key])
             cpu[key].append((time.process_time() - c0) / inner[key])
     return {
-        key: Timing(statistics.median(wall[key]), statistics.median(cpu[key]), min(wall[key]), first[key], rounds)
+        key: Timing(
+            statistics.median(wall[key]), statistics.median(cpu[key]), min(wall[key]), first[key], rounds
+        )
         for key in calls
     }
 
@@ -224,12 +230,14 @@ def compare(
     *,
     rounds: int,
     baseline: str,
+    unit: str | None = None,
     note: str = "",
 ) -> list[str]:
     """Check every available case against jaxtex, time them interleaved, and return a markdown table.
 
     Rows are sorted by median wall time; the ratio column divides each median
-    by the `baseline` case's median of this same run (headed by its peer).
+    by the `baseline` case's median of this same run (headed `× unit`; by
+    default the baseline's peer, or its name where several cases share the peer).
     """
     calls, extras, skipped = {}, {}, []
     for name, case in cases.items():
@@ -243,7 +251,8 @@ def compare(
     extra_columns = list(dict.fromkeys(c for cells in extras.values() for c in cells))
     base = times[baseline].wall if baseline in times else None
     peers = [case.peer for case in cases.values()]
-    unit = cases[baseline].peer if peers.count(cases[baseline].peer) == 1 else baseline
+    if unit is None:
+        unit = cases[baseline].peer if peers.count(cases[baseline].peer) == 1 else baseline
     lines = [f"### {title}", ""]
     if note:
         lines += [note, ""]
@@ -255,9 +264,8 @@ def compare(
     for name, t in sorted(times.items(), key=lambda item: item[1].wall):
         ratio = f"{t.wall / base:.2f}" if base else ""
         cells = "".join(f" {extras[name].get(c, '')} |" for c in extra_columns)
-        lines.append(
-            f"| {cases[name].peer} | {name} | {ms(t.wall)} | {ms(t.wall_min)} | {ms(t.cpu)} | {ratio} |{cells}"
-        )
+        times_text = f"{ms(t.wall)} | {ms(t.wall_min)} | {ms(t.cpu)}"
+        lines.append(f"| {cases[name].peer} | {name} | {times_text} | {ratio} |{cells}")
     rounds_text = f"{rounds} interleaved rounds, medians; compile excluded."
     lines += ["", rounds_text + (" Skipped: " + ", ".join(skipped) + "." if skipped else ""), ""]
     return lines
@@ -391,7 +399,9 @@ def export_revision(rev: str, into: Path) -> str:
     import io
     import tarfile
 
-    archive = subprocess.run(["git", "archive", rev, "jaxtex"], cwd=ROOT, capture_output=True, check=True).stdout
+    archive = subprocess.run(
+        ["git", "archive", rev, "jaxtex"], cwd=ROOT, capture_output=True, check=True
+    ).stdout
     with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
         tar.extractall(into, filter="data")
     (into / "jaxtex").rename(into / "jaxtex_at_rev")

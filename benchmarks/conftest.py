@@ -5,9 +5,8 @@ run them with `python -m pytest benchmarks --benchmark-only`. Everything is
 float32 (x64 stays off, unlike in `tests/`).
 """
 
-import pytest
-
 import common
+import pytest
 
 # Taken when pytest loads this file, before the benchmarks run: the commit and the load at the start.
 _AT_START = common.machine()
@@ -22,7 +21,7 @@ def pytest_benchmark_update_machine_info(config, machine_info):
 
 @pytest.fixture
 def bench(benchmark):
-    """`bench(case, problem, check, rounds, group=None)`: check one `common.Case` against jaxtex, then time it.
+    """`bench(case, problem, check, rounds, group=None)`: check a `common.Case` against jaxtex, then time it.
 
     Skips the case if its peer is not installed. The case's thunk is called
     once by the check (JAX's compilation excluded), then twice as warm-up

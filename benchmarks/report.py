@@ -1,4 +1,4 @@
-"""Turn pytest-benchmark JSON into the markdown tables of benchmarks/RESULTS.md.
+"""Turn pytest-benchmark JSON into markdown tables (the pytest route; run.py writes RESULTS.md).
 
     python benchmarks/report.py /tmp/bench.json [WORD ...] > tables.md
 
@@ -6,35 +6,23 @@ One table per benchmark group: median, IQR and min (ms), rounds, and the
 ratio of the median to OpenCV's median in the same group (the entry whose
 `extra_info["peer"]` is "opencv"; blank where a group has none). Above the
 tables: the machine, as `benchmarks/conftest.py` recorded it in the JSON.
+(`run.py` does not use this: it runs each benchmark file as a script, with
+interleaved rounds; this is for a plain `pytest --benchmark-only` run.)
 With WORDs, only the groups whose name contains one of them.
 """
 
 import json
 import sys
 
+import common
+
 
 def machine(data) -> list[str]:
-    info = data["machine_info"]
-    ours = info.get("jaxtex", {})
-    versions = ", ".join(f"{k} {v}" for k, v in ours.get("versions", {}).items())
-    threads = ", ".join(f"{k} {v}" for k, v in ours.get("threads", {}).items())
-    start = ours.get("at_start", {})
-    changed = start.get("uncommitted", [])
-
-    def load(values):
-        return ", ".join(f"{x:.1f}" for x in values or [])
-
-    return [
-        f"- CPU: {ours.get('cpu_model', info.get('processor', '?'))}, {ours.get('cores', '?')} cores "
-        f"({info.get('system', '')} {info.get('release', '')})",
-        f"- JAX device: {ours.get('jax_device', '?')}",
-        f"- versions: {versions}",
-        f"- threads: {threads}",
-        f"- run: {data.get('datetime', '?')}; load average (1, 5, 15 min) at start {load(start.get('load_average'))},"
-        f" at end {load(ours.get('load_average_at_end'))}",
-        f"- jaxtex: commit {start.get('commit', '?')[:10]}"
-        + (f", with uncommitted changes to {', '.join(changed)}" if changed else ", no uncommitted changes in jaxtex/"),
-    ]
+    """The machine as `conftest.py` recorded `common.machine()` in the JSON."""
+    ours = data["machine_info"].get("jaxtex")
+    if ours is None:
+        return ["- (no machine record: the JSON was not written by this benchmarks/ folder's conftest.py)"]
+    return common.machine_lines(ours, tuple(ours.get("load_average_at_end", ())) or None)
 
 
 def tables(data, words=()) -> list[str]:
@@ -46,13 +34,13 @@ def tables(data, words=()) -> list[str]:
     for group, items in sorted(groups.items(), key=lambda g: (not g[0].startswith("warp"), g[0])):
         items.sort(key=lambda b: b["stats"]["median"])
         opencv = [b["stats"]["median"] for b in items if b["extra_info"].get("peer") == "opencv"]
-        lines += [f"### {group}", "", "| peer | benchmark | median (ms) | IQR (ms) | min (ms) | rounds | × OpenCV |",
-                  "| --- | --- | ---: | ---: | ---: | ---: | ---: |"]  # fmt: skip
+        header = "| peer | benchmark | median (ms) | IQR (ms) | min (ms) | rounds | × OpenCV |"
+        lines += [f"### {group}", "", header, "| --- | --- | ---: | ---: | ---: | ---: | ---: |"]
         for b in items:
             s = b["stats"]
             ratio = f"{s['median'] / opencv[0]:.2f}" if opencv else ""
-            lines.append(f"| {b['extra_info'].get('peer', '')} | `{b['name']}` | {s['median'] * 1e3:.3f} "
-                         f"| {s['iqr'] * 1e3:.3f} | {s['min'] * 1e3:.3f} | {s['rounds']} | {ratio} |")  # fmt: skip
+            cells = [b["extra_info"].get("peer", ""), b["name"], *(f"{s[k] * 1e3:.3f}" for k in ("median", "iqr", "min"))]
+            lines.append("| " + " | ".join([*cells, str(s["rounds"]), ratio]) + " |")
         lines.append("")
     return lines
 

@@ -1,9 +1,10 @@
-"""Homography fits in bulk: 1,000 independent 50-point problems with 0.5 px noise (float32).
+"""Homography fits in bulk: 1,000 independent 50-point problems, noisy inliers and 30% gross outliers.
 
-Two groups: noisy inliers only (this docstring), and 30% gross outliers (see
-`outliers`), where the error is that of the image corners against the truth.
+    .venv/bin/python benchmarks/test_bench_fit.py [--quick]   # markdown tables (run.py)
+    .venv/bin/python -m pytest benchmarks/test_bench_fit.py --benchmark-only
 
-Time and the final geometric error of each estimator on the same data:
+Noisy inliers (0.5 px Gaussian noise, float32): time and final geometric
+error of each estimator on the same data —
 
 - `jax.vmap(jaxtex.fit_homography)`: normalized DLT start, then
   Levenberg–Marquardt on the transfer error (optimistix), all problems in one
@@ -15,21 +16,22 @@ Time and the final geometric error of each estimator on the same data:
   and `find_homography_dlt_iterated` (5 rounds of reweighted DLT).
 
 The error is the RMS transfer error |H src − dst| in pixels, computed in
-float64 numpy for every peer alike; `extra_info` records its mean over the
-1,000 problems and its mean excess over the better of the two geometric fits
-(jaxtex's, OpenCV's) on each problem: about 0 = reaches the least-squares
-optimum. `benchmarks/RESULTS.md`'s
-"Homography fits" table is made from these two columns and the medians.
+float64 numpy for every peer alike: its mean over the 1,000 problems, and
+its mean excess over the better of the two geometric fits (jaxtex's,
+OpenCV's) on each problem: about 0 = reaches the least-squares optimum.
+
+30% outliers (15 of the 50 destinations replaced by uniform points in the
+image): jaxtex's Cauchy-robust fit against `cv2.findHomography(RANSAC, 3 px)`;
+the error is that of the worst image corner against the true H.
 """
 
-import cv2
+import common
 import jax
 import jax.numpy as jnp
-import kornia
 import numpy as np
 import optimistix as optx
 import pytest
-import torch
+from common import Case
 
 import jaxtex
 
@@ -37,12 +39,8 @@ BATCH = 1_000
 POINTS = 50
 NOISE_PX = 0.5
 GROUP = "1,000 fits of 50 noisy points -> H (f32)"
-
-
-def _map(H, points):
-    H = np.asarray(H, np.float64)
-    p = np.concatenate([points, np.ones(points.shape[:-1] + (1,))], axis=-1) @ np.swapaxes(H, 1, 2)
-    return p[..., :2] / p[..., 2:]
+GROUP_ROBUST = "1,000 fits of 50 points, 30% outliers -> H (f32)"
+CORNERS = np.array([[0.0, 0.0], [639.0, 0.0], [639.0, 479.0], [0.0, 479.0]])
 
 
 def _noisy_problems(rng):
@@ -52,135 +50,167 @@ def _noisy_problems(rng):
     H[:, 2, :2] = rng.uniform(-2e-4, 2e-4, (BATCH, 2))
     H[:, :2, 2] = rng.uniform(-40, 40, (BATCH, 2))
     H[:, 2, 2] = 1
-    return src, H, _map(H, src) + rng.normal(0, NOISE_PX, (BATCH, POINTS, 2))
+    return src, H, common.map_points(H, src) + rng.normal(0, NOISE_PX, (BATCH, POINTS, 2))
 
 
 def _rms(H, src, dst):
     """(B,) RMS transfer error in pixels, float64."""
-    return np.sqrt(np.mean(np.sum((_map(H, src) - dst) ** 2, axis=-1), axis=-1))
+    return np.sqrt(np.mean(np.sum((common.map_points(H, src) - dst) ** 2, axis=-1), axis=-1))
 
 
-def _opencv(src, dst):
-    return np.stack([cv2.findHomography(s, d, method=0)[0] for s, d in zip(src, dst)])
+def _opencv_loop(src, dst, ransac_px=None):
+    """A loop of `cv2.findHomography`: least squares + LM (`method=0`), or RANSAC with a threshold."""
+    import cv2
+
+    args = (0,) if ransac_px is None else (cv2.RANSAC, ransac_px)
+    return lambda: np.stack([cv2.findHomography(s, d, *args)[0] for s, d in zip(src, dst)])
 
 
-@pytest.fixture(scope="module")
-def problems():
-    rng = np.random.default_rng(11)
-    src, H, dst = _noisy_problems(rng)
+def _fit(**options):
+    return jax.jit(jax.vmap(lambda s, d: jaxtex.fit_homography(s, d, **options)))
+
+
+# ---------------------------------------------------------------- noisy inliers
+
+
+def problem():
+    src, _, dst = _noisy_problems(np.random.default_rng(11))
     src32, dst32 = src.astype(np.float32), dst.astype(np.float32)
-    src64, dst64 = src32.astype(np.float64), dst32.astype(np.float64)
-    fit = jax.jit(jax.vmap(lambda s, d: jaxtex.fit_homography(s, d)))
+    p = dict(src=src32, dst=dst32, src64=src32.astype(np.float64), dst64=dst32.astype(np.float64),
+             src_j=jnp.asarray(src32), dst_j=jnp.asarray(dst32), fit=_fit())  # fmt: skip
+    fitted = p["fit"](p["src_j"], p["dst_j"])
+    assert bool(jnp.all(fitted.result == optx.RESULTS.successful))
     # The best of the two geometric fits on each problem: the least-squares optimum, as far as we know.
-    best = np.minimum(_rms(fit(src32, dst32).H, src64, dst64), _rms(_opencv(src32, dst32), src64, dst64))
-    return dict(src=src32, dst=dst32, src64=src64, dst64=dst64, fit=fit, best=best)
+    best = _rms(fitted.H, p["src64"], p["dst64"])
+    if common.have("opencv"):
+        best = np.minimum(best, _rms(_opencv_loop(src32, dst32)(), p["src64"], p["dst64"]))
+    p["best"] = best
+    return p
 
 
-def _record(benchmark, problems, H):
-    """Store the peer's mean RMS error and its mean excess over the best geometric fit."""
-    rms = _rms(H, problems["src64"], problems["dst64"])
-    assert np.all(np.isfinite(rms)) and rms.mean() < 2 * NOISE_PX
-    benchmark.extra_info["rms_px"] = float(rms.mean())
-    benchmark.extra_info["excess_px"] = float(np.mean(rms - problems["best"]))
+def check(problem, H):
+    """The mean RMS error (finite, below twice the noise) and its mean excess over the best fit."""
+    rms = _rms(np.asarray(H), problem["src64"], problem["dst64"])
+    assert np.all(np.isfinite(rms)) and rms.mean() < 2 * NOISE_PX, rms.mean()
+    return {"RMS (px)": f"{rms.mean():.4f}", "excess (px)": f"{np.mean(rms - problem['best']):.1e}"}
 
 
-@pytest.mark.benchmark(group=GROUP)
-def test_fit_jaxtex(bench, benchmark, problems):
-    f = problems["fit"]
-    src, dst = jnp.asarray(problems["src"]), jnp.asarray(problems["dst"])
-    fit = f(src, dst)
-    assert bool(jnp.all(fit.result == optx.RESULTS.successful))
-    benchmark.extra_info["max_steps_taken"] = int(fit.num_steps.max())
-    _record(benchmark, problems, fit.H)
-    bench(lambda: f(src, dst).H.block_until_ready(), 20, "jaxtex")
+def _kornia(solver=None):
+    def build(p):
+        import kornia
+        import torch
+
+        src, dst = torch.from_numpy(p["src"]), torch.from_numpy(p["dst"])
+        weights = torch.ones(BATCH, POINTS)
+
+        def run():
+            with torch.inference_mode():
+                if solver is None:
+                    return kornia.geometry.homography.find_homography_dlt_iterated(src, dst, weights)
+                return kornia.geometry.homography.find_homography_dlt(src, dst, solver=solver)
+
+        return run
+
+    return build
 
 
-@pytest.mark.benchmark(group=GROUP)
-def test_fit_jaxtex_dlt(bench, benchmark, problems):
-    f = jax.jit(jax.vmap(jaxtex.homography_from_points))
-    src, dst = jnp.asarray(problems["src"]), jnp.asarray(problems["dst"])
-    _record(benchmark, problems, f(src, dst))
-    bench(lambda: f(src, dst).block_until_ready(), 20, "jaxtex (DLT)")
+def _tensor(t):
+    return t.numpy()
 
 
-@pytest.mark.benchmark(group=GROUP)
-def test_fit_opencv(bench, benchmark, problems):
-    src, dst = problems["src"], problems["dst"]
-
-    _record(benchmark, problems, _opencv(src, dst))
-    bench(lambda: _opencv(src, dst), 10, "opencv")
-
-
-@pytest.mark.parametrize("solver", ["lu", "svd"])
-@pytest.mark.benchmark(group=GROUP)
-def test_fit_kornia_dlt(bench, benchmark, problems, solver):
-    src, dst = torch.from_numpy(problems["src"]), torch.from_numpy(problems["dst"])
-
-    def run():
-        with torch.inference_mode():
-            return kornia.geometry.homography.find_homography_dlt(src, dst, solver=solver)
-
-    _record(benchmark, problems, run().numpy())
-    bench(run, 10, f"kornia ({solver})")
-
-
-@pytest.mark.benchmark(group=GROUP)
-def test_fit_kornia_dlt_iterated(bench, benchmark, problems):
-    src, dst = torch.from_numpy(problems["src"]), torch.from_numpy(problems["dst"])
-    weights = torch.ones(BATCH, POINTS)
-
-    def run():
-        with torch.inference_mode():
-            return kornia.geometry.homography.find_homography_dlt_iterated(src, dst, weights)
-
-    _record(benchmark, problems, run().numpy())
-    bench(run, 10, "kornia (iterated)")
+CASES = {
+    "`vmap(fit_homography)`": Case(
+        "jaxtex", lambda p: common.ready(lambda s, d: p["fit"](s, d).H, p["src_j"], p["dst_j"])
+    ),
+    "`vmap(homography_from_points)` (DLT)": Case(
+        "jaxtex",
+        lambda p: common.ready(jax.jit(jax.vmap(jaxtex.homography_from_points)), p["src_j"], p["dst_j"]),
+    ),
+    "loop of `cv2.findHomography(method=0)`": Case(
+        "opencv", lambda p: _opencv_loop(p["src"], p["dst"]), ("cv2",)
+    ),
+    '`find_homography_dlt(solver="lu")`': Case("kornia", _kornia("lu"), ("kornia", "torch"), _tensor),
+    '`find_homography_dlt(solver="svd")`': Case("kornia", _kornia("svd"), ("kornia", "torch"), _tensor),
+    "`find_homography_dlt_iterated`": Case("kornia", _kornia(), ("kornia", "torch"), _tensor),
+}
+ROUNDS = {"jaxtex": 20, "opencv": 10, "kornia": 10}
 
 
 # ------------------------------------------------------ 30% gross outliers
 
-GROUP_ROBUST = "1,000 fits of 50 points, 30% outliers -> H (f32)"
-CORNERS = np.array([[0.0, 0.0], [639.0, 0.0], [639.0, 479.0], [0.0, 479.0]])
 
-
-@pytest.fixture(scope="module")
-def outliers():
+def outliers_problem():
     """The same kind of problems with 15 of the 50 destinations replaced by uniform points in the image."""
     rng = np.random.default_rng(12)
     src, H, dst = _noisy_problems(rng)
     bad = np.argsort(rng.uniform(size=(BATCH, POINTS)), axis=1)[:, : int(0.3 * POINTS)]
     np.put_along_axis(dst[..., 0], bad, rng.uniform(0, 640, bad.shape), axis=1)
     np.put_along_axis(dst[..., 1], bad, rng.uniform(0, 480, bad.shape), axis=1)
-    truth_corners = _map(H, np.broadcast_to(CORNERS, (BATCH, 4, 2)))
-    return dict(src=src.astype(np.float32), dst=dst.astype(np.float32), truth_corners=truth_corners)
+    src, dst = src.astype(np.float32), dst.astype(np.float32)
+    return dict(src=src, dst=dst, src_j=jnp.asarray(src), dst_j=jnp.asarray(dst),
+                truth_corners=common.map_points(H, np.broadcast_to(CORNERS, (BATCH, 4, 2))))  # fmt: skip
 
 
-def _record_corners(benchmark, outliers, H):
-    """Store the mean and 99th percentile over problems of the worst corner's error against the truth."""
-    mapped = _map(H, np.broadcast_to(CORNERS, (BATCH, 4, 2)))
-    err = np.abs(mapped - outliers["truth_corners"]).max(axis=(1, 2))
-    benchmark.extra_info["corner_err_mean_px"] = float(err.mean())
-    benchmark.extra_info["corner_err_p99_px"] = float(np.percentile(err, 99))
-    benchmark.extra_info["within_1px"] = float(np.mean(err < 1))
-    assert np.mean(err < 1) > 0.9
+def check_corners(problem, H):
+    """The worst corner's error against the truth: mean, 99th percentile, share within 1 px (> 90 %)."""
+    mapped = common.map_points(np.asarray(H), np.broadcast_to(CORNERS, (BATCH, 4, 2)))
+    err = np.abs(mapped - problem["truth_corners"]).max(axis=(1, 2))
+    assert np.mean(err < 1) > 0.9, np.mean(err < 1)
+    return {"corner error, mean (px)": f"{err.mean():.3f}", "p99 (px)": f"{np.percentile(err, 99):.3f}",
+            "within 1 px": f"{np.mean(err < 1):.1%}"}  # fmt: skip
+
+
+def _robust(p):
+    fit = _fit(robust="cauchy")
+    return common.ready(lambda s, d: fit(s, d).H, p["src_j"], p["dst_j"])
+
+
+ROBUST = {
+    '`vmap(fit_homography(robust="cauchy"))`': Case("jaxtex", _robust),
+    "loop of `cv2.findHomography(RANSAC, 3.0)`": Case(
+        "opencv", lambda p: _opencv_loop(p["src"], p["dst"], ransac_px=3.0), ("cv2",)
+    ),
+}
+ROBUST_ROUNDS = {"jaxtex": 10, "opencv": 5}
+
+
+# ---------------------------------------------------------------- pytest-benchmark
+
+
+@pytest.fixture(scope="module")
+def noisy():
+    return problem()
+
+
+@pytest.fixture(scope="module")
+def outliers():
+    return outliers_problem()
+
+
+@pytest.mark.benchmark(group=GROUP)
+@pytest.mark.parametrize("name", CASES)
+def test_fit(bench, noisy, name):
+    bench(CASES[name], noisy, check, ROUNDS[CASES[name].peer])
 
 
 @pytest.mark.benchmark(group=GROUP_ROBUST)
-def test_robust_jaxtex(bench, benchmark, outliers):
-    f = jax.jit(jax.vmap(lambda s, d: jaxtex.fit_homography(s, d, robust="cauchy")))
-    src, dst = jnp.asarray(outliers["src"]), jnp.asarray(outliers["dst"])
-    fit = f(src, dst)
-    benchmark.extra_info["successful"] = float(jnp.mean(fit.result == optx.RESULTS.successful))
-    _record_corners(benchmark, outliers, fit.H)
-    bench(lambda: f(src, dst).H.block_until_ready(), 10, "jaxtex (cauchy)")
+@pytest.mark.parametrize("name", ROBUST)
+def test_robust(bench, outliers, name):
+    bench(ROBUST[name], outliers, check_corners, ROBUST_ROUNDS[ROBUST[name].peer])
 
 
-@pytest.mark.benchmark(group=GROUP_ROBUST)
-def test_robust_opencv_ransac(bench, benchmark, outliers):
-    src, dst = outliers["src"], outliers["dst"]
+def main():
+    args = common.script_args(__doc__.split("\n")[0])
+    opencv = "loop of `cv2.findHomography(method=0)`"
+    noisy = f"{BATCH:,} fits of {POINTS} points with {NOISE_PX} px noise (float32)"
+    lines = common.compare(noisy, problem(), CASES, check, rounds=args.rounds, baseline=opencv)
+    robust = f"{BATCH:,} fits of {POINTS} points, 30% gross outliers (float32)"
+    ransac = "loop of `cv2.findHomography(RANSAC, 3.0)`"
+    lines += common.compare(
+        robust, outliers_problem(), ROBUST, check_corners, rounds=args.rounds, baseline=ransac
+    )
+    print("\n".join(lines))
 
-    def run():
-        return np.stack([cv2.findHomography(s, d, cv2.RANSAC, 3.0)[0] for s, d in zip(src, dst)])
 
-    _record_corners(benchmark, outliers, run())
-    bench(run, 5, "opencv")
+if __name__ == "__main__":
+    main()

@@ -12,14 +12,14 @@ respect to image and H) is the peer. The check: every gradient is finite
 (the forward warp itself is checked against the peers in `test_bench_warp.py`).
 """
 
+import common
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
-import common
-import jaxtex
 from common import Case
+
+import jaxtex
 
 SIZE = common.WARP_SIZE
 GROUP = "warp 1024x1024x3 f32 bilinear: forward vs gradient"
@@ -89,7 +89,7 @@ def test_gradient(bench, warp, name):
 def main():
     args = common.script_args(__doc__.split("\n")[0])
     print("\n".join(common.compare(f"{SIZE}²×3 float32 bilinear warp, L = Σ warp²", problem(), CASES, check,
-                                   rounds=args.rounds, baseline="forward")))  # fmt: skip
+                                   rounds=args.rounds, baseline="forward", unit="forward")))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -22,14 +22,14 @@ deadlock at batch ≥ 8192 (not reproduced with jaxlib 0.10.2); if this file
 hangs in the jaxtex DLT case, that is it — run it with a smaller BATCH.
 """
 
+import common
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
-import common
-import jaxtex
 from common import Case
+
+import jaxtex
 
 BATCH = 10_000
 _SQUARE = np.array([[0, 0], [511, 0], [511, 511], [0, 511]], np.float64)
@@ -118,10 +118,9 @@ QUAD_ROUNDS = {"jaxtex": 200, "kornia": 200, "opencv": 30}
 def dlt_problem(n):
     """BATCH exact correspondence sets of n points through random perspective H (w > 0 throughout)."""
     rng = np.random.default_rng(3 + n)
-    if n == 4:  # four random points are often nearly collinear: use jittered square corners
-        src = _SQUARE + rng.uniform(-120, 120, (BATCH, 4, 2))
-    else:
-        src = rng.uniform(0, 512, (BATCH, n, 2))
+    # Four random points are often nearly collinear: for n = 4, jittered square corners.
+    square = _SQUARE + rng.uniform(-120, 120, (BATCH, 4, 2))
+    src = square if n == 4 else rng.uniform(0, 512, (BATCH, n, 2))
     H = np.eye(3) + rng.normal(0, 0.1, (BATCH, 3, 3))
     H[:, 2, :2] = rng.uniform(-3e-4, 3e-4, (BATCH, 2))
     H[:, :2, 2] = rng.uniform(-50, 50, (BATCH, 2))
@@ -198,8 +197,9 @@ def main():
     lines = common.compare(f"{BATCH:,} quads → H (float32)", quads_problem(), QUADS, check,
                            rounds=args.rounds, baseline=opencv)  # fmt: skip
     for n in (4, 50):
-        lines += common.compare(f"{BATCH:,} DLT problems of {n} points → H (float32)", dlt_problem(n), DLT, check,
-                                rounds=args.rounds, baseline="loop of `cv2.findHomography(method=0)`")  # fmt: skip
+        title = f"{BATCH:,} DLT problems of {n} points → H (float32)"
+        opencv = "loop of `cv2.findHomography(method=0)`"
+        lines += common.compare(title, dlt_problem(n), DLT, check, rounds=args.rounds, baseline=opencv)
     print("\n".join(lines))
 
 

@@ -11,14 +11,14 @@ levels does not make; the third case times OpenCV plus that same packing,
 so the table shows both the like-for-like and the packed comparison.
 """
 
+import common
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
-import common
-import jaxtex
 from common import Case
+
+import jaxtex
 
 SIZE = 1024
 GROUP = "MIP chain 1024x1024x3 f32 (2x2 box)"
@@ -76,8 +76,8 @@ def test_mipmap(bench, pyramid, name):
 
 def main():
     args = common.script_args(__doc__.split("\n")[0])
-    print("\n".join(common.compare(f"{SIZE}²×3 float32, 2×2 box down to 1×1", problem(), CASES, check,
-                                   rounds=args.rounds, baseline="`cv2.resize(INTER_AREA)` per level")))  # fmt: skip
+    title, opencv = f"{SIZE}²×3 float32, 2×2 box down to 1×1", "`cv2.resize(INTER_AREA)` per level"
+    print("\n".join(common.compare(title, problem(), CASES, check, rounds=args.rounds, baseline=opencv)))
 
 
 if __name__ == "__main__":

@@ -24,14 +24,14 @@ Conventions written out once, here:
   it takes the *inverse* map output → input, in the same (col, row) pixels.
 """
 
+import common
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
-import common
-import jaxtex
 from common import Case
+
+import jaxtex
 
 SIZE = common.WARP_SIZE
 BATCH, BATCH_SIZE, CHANNELS = 16, 256, 3
@@ -134,7 +134,9 @@ def _float32(out):
 SINGLE = {
     "`warp_backward`": Case("jaxtex", _jaxtex),
     "`cv2.warpPerspective`": Case("opencv", _opencv, ("cv2",)),
-    "`warp_perspective`": Case("kornia", _kornia, ("kornia", "torch"), lambda t: t[0].permute(1, 2, 0).numpy()),
+    "`warp_perspective`": Case(
+        "kornia", _kornia, ("kornia", "torch"), lambda t: t[0].permute(1, 2, 0).numpy()
+    ),
     "`skimage.transform.warp`": Case("skimage", _skimage, ("skimage",), _float32),
 }
 
@@ -165,10 +167,8 @@ def _opencv_batch(p):
 
     images, Hs = p["images"], p["Hs"].astype(np.float64)
     dsize = (BATCH_SIZE, BATCH_SIZE)  # (width, height)
-    return lambda: np.stack([
-        cv2.warpPerspective(im, H, dsize, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        for im, H in zip(images, Hs)
-    ])  # fmt: skip
+    options = dict(flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return lambda: np.stack([cv2.warpPerspective(im, H, dsize, **options) for im, H in zip(images, Hs)])
 
 
 def _kornia_batch(p):
@@ -200,8 +200,9 @@ def _skimage_batch(p):
 BATCHED = {
     "`vmap(warp_backward)`": Case("jaxtex", _jaxtex_batch),
     "loop of `cv2.warpPerspective`": Case("opencv", _opencv_batch, ("cv2",)),
-    "batched `warp_perspective`": Case("kornia", _kornia_batch, ("kornia", "torch"),
-                                       lambda t: t.permute(0, 2, 3, 1).numpy()),  # fmt: skip
+    "batched `warp_perspective`": Case(
+        "kornia", _kornia_batch, ("kornia", "torch"), lambda t: t.permute(0, 2, 3, 1).numpy()
+    ),
     "loop of `skimage.transform.warp`": Case("skimage", _skimage_batch, ("skimage",)),
 }
 
