@@ -39,7 +39,8 @@ def tables(data, words=()) -> list[str]:
         for b in items:
             s = b["stats"]
             ratio = f"{s['median'] / opencv[0]:.2f}" if opencv else ""
-            cells = [b["extra_info"].get("peer", ""), b["name"], *(f"{s[k] * 1e3:.3f}" for k in ("median", "iqr", "min"))]
+            times = [f"{s[k] * 1e3:.3f}" for k in ("median", "iqr", "min")]
+            cells = [b["extra_info"].get("peer", ""), b["name"], *times]
             lines.append("| " + " | ".join([*cells, str(s["rounds"]), ratio]) + " |")
         lines.append("")
     return lines
