@@ -1,17 +1,23 @@
 """Cost of the anti-aliasing filters against bilinear on the pixels of `accuracy.py`'s scenes, one process.
 
-    .venv/bin/python benchmarks/aa_cost.py [--repeats 7] [--only trilinear,...] [--against REV] [--one-core]
+    .venv/bin/python benchmarks/aa_cost.py [--quick] [--repeats 7] [--only trilinear,...] [--gradients]
+                                           [--against REV] [--one-core]
 
 A short companion to `accuracy.py` (which also computes references and
-errors, and takes minutes): the issue-3 cost targets only. Each row is one
+errors, and takes minutes): the cost of each filter only, on the scenes of
+`common.scenes()`. Each row is one
 `jax.jit`-compiled `warp_backward` of the whole scene (float32), compiled
-once, then timed in interleaved rounds of k back-to-back calls
-(k = ⌈20 ms / one call⌉); the table gives the median CPU time (process user
+once, then timed by `common.time_calls`: interleaved rounds of k
+back-to-back calls (k = ⌈20 ms / one call⌉); the table gives the median CPU time (process user
 + system) per call over the rounds, and its ratio to bilinear's in the same
 run, for a MIP filter twice: with the pyramid built inside the call (the
 default of `warp_backward`) and with it given (`mipmap=`, built once
 outside, as a renderer keeps a texture's MIP chain), which is the filter's
-own cost. Wall-time ratios are printed for the built case.
+own cost. Wall-time ratios are printed for the built case. `--quick`: the
+first scene, bilinear, trilinear and anisotropic, 2 rounds (a smoke run).
+`--against REV` also times jaxtex at git revision REV in the same rounds
+(`common.export_revision`): a before/after comparison is only worth its
+ratio when both sides are timed in one process.
 
 `--one-core` runs XLA single-threaded on one pinned core (set before jax
 is imported): on this shared 2-core machine the two-thread ratios moved by
@@ -26,19 +32,16 @@ import sys
 import tempfile
 from pathlib import Path
 
-if "--one-core" in sys.argv:  # before jax is imported (see the docstring)
+# Before jax is imported (by `common`, below): XLA reads its flags once.
+if "--one-core" in sys.argv:
     os.environ["XLA_FLAGS"] = (
         os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
     )
     os.sched_setaffinity(0, {max(os.sched_getaffinity(0))})
 
+import common
 import jax
 import jax.numpy as jnp
-
-import jaxtex
-from ab_warp import _export
-from accuracy import scenes, time_all  # benchmarks/ is on sys.path when this runs as a script
-from conftest import cpu_model
 
 PYRAMID_FILTERS = ("nearest_mipmap", "trilinear", "anisotropic", "ewa")
 
@@ -77,7 +80,8 @@ def _cases(module, scene, rows, texture, H, gradients):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--quick", action="store_true", help="one scene, three filters, 2 rounds")
+    parser.add_argument("--repeats", type=int, default=None, help="timed rounds (default 7; 2 with --quick)")
     parser.add_argument("--only", default="", help="comma-separated labels to time (bilinear always)")
     parser.add_argument("--gradients", action="store_true", help="also time ∂/∂(texture, H) of Σ warp²")
     parser.add_argument(
@@ -85,56 +89,59 @@ def main():
     )
     parser.add_argument("--one-core", action="store_true", help="XLA single-threaded on one pinned core")
     args = parser.parse_args()
-    rows = [r for r in ROWS if not args.only or r[0] == "bilinear" or r[0] in args.only.split(",")]
-    versions = {"now": jaxtex}
+    if args.repeats is None:
+        args.repeats = 2 if args.quick else 7
+    only = args.only.split(",") if args.only else ["trilinear", "anisotropic ×8"] if args.quick else []
+    rows = [r for r in ROWS if not only or r[0] == "bilinear" or r[0] in only]
+    versions = {"now": common.jaxtex}
     if args.against:
         tmp = tempfile.TemporaryDirectory()  # removed at exit, after the module's last use
-        _export(args.against, Path(tmp.name))
+        name = common.export_revision(args.against, Path(tmp.name))
         sys.path.insert(0, tmp.name)
-        versions[args.against] = importlib.import_module("jaxtex_at_rev")
-    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+        versions[args.against] = importlib.import_module(name)
     cores = "one pinned core, XLA single-threaded" if args.one_core else f"{os.cpu_count()} cores"
-    print(f"{cpu_model()}, {cores}, jax {jax.__version__}; load at start {load}", flush=True)
-    for scene in scenes():
+    load = common.load_text(os.getloadavg())
+    print(f"{cores}; {args.repeats} interleaved rounds, medians; load at start {load}")
+    for scene in common.scenes()[: 1 if args.quick else None]:
         texture = jnp.asarray(scene["texture"], jnp.float32)
         H = jnp.asarray(scene["H"], jnp.float32)
         cases = {}
         for version, module in versions.items():
             for key, case in _cases(module, scene, rows, texture, H, args.gradients).items():
                 cases[(version,) + key] = case
-        times = time_all(cases, args.repeats)
-        w_bil, c_bil, _ = times["now", "bilinear", "built"]
-        print(f"\n{scene['title']} ({scene['out_shape'][0]}×{scene['out_shape'][1]})")
+        times = common.time_calls({key: common.ready(f, *a) for key, (f, a) in cases.items()}, args.repeats)
+        w_bil, c_bil = times["now", "bilinear", "built"].wall, times["now", "bilinear", "built"].cpu
+        print(f"\n{scene['title']} ({scene['out_shape'][0]}×{scene['out_shape'][1]})\n")
         print(
             "| filter | CPU ms, pyramid built | × bilinear | CPU ms, pyramid given | × bilinear "
             "| wall × bilinear, built | compile s |"
         )
         print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
         for label, _ in rows:
-            w, c, compile_s = times["now", label, "built"]
+            w, c, compile_s = (getattr(times["now", label, "built"], k) for k in ("wall", "cpu", "first"))
             cells = [f"{c * 1e3:.2f}", f"{c / c_bil:.2f}"]
             if ("now", label, "given") in times:
-                g = times["now", label, "given"][1]
+                g = times["now", label, "given"].cpu
                 cells += [f"{g * 1e3:.2f}", f"**{g / c_bil:.2f}**"]
             else:
                 cells += ["", ""]
             cells += [f"{w / w_bil:.2f}", f"{compile_s:.1f}"]
             print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
         if args.gradients:
-            g_bil = times["now", "bilinear", "gradient"][1]
+            g_bil = times["now", "bilinear", "gradient"].cpu
             print("\n∂/∂(texture, H) of Σ warp², pyramid built in the call:")
             print("| filter | CPU ms | × its forward | × bilinear's gradient |")
             print("| --- | ---: | ---: | ---: |")
             for label, _ in rows:
-                g = times["now", label, "gradient"][1]
-                forward = times["now", label, "built"][1]
+                g = times["now", label, "gradient"].cpu
+                forward = times["now", label, "built"].cpu
                 print(f"| {label} | {g * 1e3:.2f} | {g / forward:.2f} | {g / g_bil:.2f} |")
         if args.against:
             print(f"\nCPU ms at {args.against} and now, same rounds:")
             print(f"| filter | pyramid | {args.against} | now | now / {args.against} |")
             print("| --- | --- | ---: | ---: | ---: |")
             for _, label, pyramid in (key for key in times if key[0] == "now"):
-                old, new = times[args.against, label, pyramid][1], times["now", label, pyramid][1]
+                old, new = times[args.against, label, pyramid].cpu, times["now", label, pyramid].cpu
                 print(f"| {label} | {pyramid} | {old * 1e3:.2f} | {new * 1e3:.2f} | {new / old:.2f} |")
     print("\nload at end " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
 

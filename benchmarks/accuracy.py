@@ -79,22 +79,21 @@ import argparse
 import hashlib
 import math
 import os
-import statistics
 import subprocess
 import time
 from pathlib import Path
 
+import common
 import jax
 import jax.numpy as jnp
 import numpy as np
+from common import cpu_model, scenes
 
 import jaxtex
-from conftest import cpu_model  # benchmarks/ is on sys.path when this runs as a script
 
 HERE = Path(__file__).resolve().parent
-TEXTURE = 512
+TEXTURE = common.SCENE_TEXTURE
 MASK_TOL = 1e-9
-INNER_S = 0.02  # seconds of back-to-back calls per configuration per round
 
 # (label, warp_backward options), in the table's order.
 FILTERS = [
@@ -131,71 +130,6 @@ LOOKUPS = [
 # is wider than the reference's one-pixel box; these footprint scales
 # show how much of its error that width is (accuracy only, not timed).
 EWA_SCALES = (0.5, 0.7)
-
-
-# ---------------------------------------------------------------- scenes
-
-
-def checkerboard(size=TEXTURE, square=8):
-    i = np.arange(size) // square
-    return ((i[:, None] + i[None, :]) % 2).astype(np.float64)[..., None]
-
-
-def ground_plane_homography(
-    out_shape, *, tex=TEXTURE, horizon=8.0, far_above_horizon=6.0, focal=384.0, width=6.0, lateral=0.4
-):
-    """dst_from_src of a texture lying on a ground plane, seen by a pinhole camera.
-
-    Texture pixel (sx, sy) → s = (sx + ½)/tex, t = (sy + ½)/tex ∈ [0, 1];
-    world X = width · (s − lateral), depth Z = Z_far − (Z_far − 1) t (the
-    near edge t = 1 at depth 1); image x = cx + f X / Z, y = horizon + f h / Z,
-    with f h chosen so that the near edge falls on the bottom row's lower
-    edge and Z_far so that the far edge is `far_above_horizon` rows below
-    the horizon.
-    """
-    out_h, out_w = out_shape
-    fh = (out_h - 0.5) - horizon
-    z_far = fh / far_above_horizon
-    cx = (out_w - 1) / 2
-    st = np.array([[1 / tex, 0, 0.5 / tex], [0, 1 / tex, 0.5 / tex], [0, 0, 1]])
-    world = np.array([[width, 0, -width * lateral], [0, -(z_far - 1), z_far], [0, 0, 1]])
-    camera = np.array([[focal, cx, 0], [0, horizon, fh], [0, 1, 0]])
-    return camera @ world @ st
-
-
-def photo_homography():
-    src = np.array(
-        [[-0.5, -0.5], [TEXTURE - 0.5, -0.5], [TEXTURE - 0.5, TEXTURE - 0.5], [-0.5, TEXTURE - 0.5]]
-    )
-    dst = np.array([[100.0, 24.0], [165.0, 36.0], [246.0, 182.0], [8.0, 170.0]])
-    with jax.enable_x64(True):
-        return np.asarray(jaxtex.quad_to_quad(jnp.asarray(src), jnp.asarray(dst)))
-
-
-def scenes():
-    import skimage.data
-
-    astronaut = skimage.data.astronaut().astype(np.float64) / 255.0
-    return [
-        {
-            "name": "checker",
-            "title": "(a) checkerboard on a ground plane towards the horizon",
-            "texture": checkerboard(),
-            "out_shape": (256, 384),
-            "wrap": "repeat",
-            "H": ground_plane_homography((256, 384)),
-            "ref_n": 64,
-        },
-        {
-            "name": "astronaut",
-            "title": "(b) skimage astronaut, minified and strongly tilted",
-            "texture": astronaut,
-            "out_shape": (192, 256),
-            "wrap": "border",
-            "H": photo_homography(),
-            "ref_n": 32,
-        },
-    ]
 
 
 # ---------------------------------------------------------------- reference
@@ -247,29 +181,12 @@ def warp_fn(scene, options, *, prebuilt):
 
 
 def time_all(calls, repeats):
-    """Medians over interleaved rounds of the mean wall and CPU time of k back-to-back calls.
+    """`common.time_calls` of `{key: (jitted fn, args)}`: `{key: (wall s, CPU s, first-call s)}`.
 
-    Returns `{key: (wall seconds, CPU seconds, first-call seconds)}` per call
-    (see the module docstring); the first call is the compilation.
+    See the module docstring; the first call is the compilation.
     """
-    inner, first = {}, {}
-    for key, (fn, args) in calls.items():
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))  # compile
-        first[key] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        inner[key] = max(1, math.ceil(INNER_S / (time.perf_counter() - t0)))
-    wall = {key: [] for key in calls}
-    cpu = {key: [] for key in calls}
-    for _ in range(repeats):
-        for key, (fn, args) in calls.items():
-            t0, c0 = time.perf_counter(), time.process_time()
-            for _ in range(inner[key]):
-                jax.block_until_ready(fn(*args))
-            wall[key].append((time.perf_counter() - t0) / inner[key])
-            cpu[key].append((time.process_time() - c0) / inner[key])
-    return {key: (statistics.median(wall[key]), statistics.median(cpu[key]), first[key]) for key in calls}
+    times = common.time_calls({key: common.ready(fn, *args) for key, (fn, args) in calls.items()}, repeats)
+    return {key: (t.wall, t.cpu, t.first) for key, t in times.items()}
 
 
 # ---------------------------------------------------------------- report
@@ -301,8 +218,8 @@ def jaxtex_revision():
 
 
 POINTER = (
-    "What these numbers mean, and which filter to pick for what: `RESULTS.md`, section "
-    '"Anti-aliasing: accuracy vs time" (written by hand from a run of this script).'
+    "The cost of each filter against bilinear on these scenes, rerun with every benchmark: "
+    "[`RESULTS.md`](RESULTS.md), section \"Anti-aliasing cost\" (`benchmarks/aa_cost.py`)."
 )
 
 # Taken when the script starts, i.e. for the code that was imported.
@@ -463,7 +380,7 @@ def plot(results, path):
     }
     fig, axes = plt.subplots(1, len(results), figsize=(7.5 * len(results), 6))
     axes = np.atleast_1d(axes)
-    for ax, (scene, rows, ref_info, _) in zip(axes, results):
+    for ax, (_scene, rows, _ref_info, _) in zip(axes, results):
         for r in rows:
             key = "ss" if "supersample" in r["options"] else r["options"]["filter"]
             ax.loglog(r["cpu"], r["rmse"], "o", color=colours[key], ms=7)
@@ -500,7 +417,7 @@ def plot(results, path):
     px_per_pt = fig.dpi / 72
     height, char = 8 * 1.3 * px_per_pt, 8 * 0.65 * px_per_pt
     offsets = [3.0] + [3.0 + sign * 10 * k for k in range(1, 12) for sign in (-1, 1)]
-    for ax, (scene, rows, ref_info, _) in zip(axes, results):
+    for ax, (_scene, rows, _ref_info, _) in zip(axes, results):
         boxes = []
         for r in sorted(rows, key=lambda r: (r["cpu"], -r["rmse"])):
             x, y = ax.transData.transform((r["cpu"], r["rmse"]))

@@ -23,6 +23,7 @@ DUMP = tempfile.mkdtemp(prefix="jaxtex-hlo-")
 atexit.register(shutil.rmtree, DUMP, ignore_errors=True)
 os.environ["XLA_FLAGS"] = os.environ.get("XLA_FLAGS", "") + f" --xla_dump_to={DUMP}"
 
+import common  # noqa: E402, F401  (after XLA_FLAGS; puts this checkout's jaxtex first on sys.path)
 import jax  # noqa: E402  (after XLA_FLAGS)
 import jax.numpy as jnp  # noqa: E402
 
@@ -66,7 +67,8 @@ def llvm_counts(kernel: str) -> tuple[str, str]:
     files = glob.glob(os.path.join(DUMP, f"*.jit_warp.{kernel}_kernel_module.ir-with-opt.ll"))
     if not files:
         return "?", "?"
-    ir = open(files[0]).read()
+    with open(files[0]) as f:
+        ir = f.read()
     return str(len(re.findall(r"<\d+ x (?:float|i\d+)>", ir))), str(len(re.findall(r"load float,", ir)))
 
 
@@ -88,10 +90,11 @@ def main(batch: bool) -> None:
         m = re.match(r"\s*(?:ROOT )?%([\w.\-]+) = (\S+) ([\w\-]+)\((.*?)\)(.*)", line)
         if not m or m.group(3) in ("parameter", "constant", "bitcast", "tuple", "get-tuple-element"):
             continue
-        name, shape, op, operands, rest = m.groups()
+        name, shape, _, operands, rest = m.groups()
         called = re.search(r"calls=%([\w.\-]+)", rest)
         body = bodies.get(called.group(1), "") if called else line
-        big = [shapes[o].split("{")[0] for o in re.findall(r"%([\w.\-]+)", operands) if per_pixel(shapes.get(o, ""))]
+        names = re.findall(r"%([\w.\-]+)", operands)
+        big = [shapes[o].split("{")[0] for o in names if per_pixel(shapes.get(o, ""))]
         simd, loads = llvm_counts(name)
         print(f"{name:28s} {shape.split('{')[0]:24s} {body.count(' gather('):7d} {body.count(' divide('):7d}"
               f" {simd:>8s} {loads:>12s}  {', '.join(big)}")
