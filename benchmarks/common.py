@@ -163,11 +163,14 @@ def ready(fn: Callable, *args) -> Callable[[], Any]:
     return lambda: jax.block_until_ready(fn(*args))
 
 
-def time_calls(calls: dict[Hashable, Callable[[], Any]], rounds: int, inner_s: float = INNER_S) -> dict:
+def time_calls(
+    calls: dict[Hashable, Callable[[], Any]], rounds: int, inner_s: float = INNER_S, *, warm: bool = False
+) -> dict:
     """Time thunks in interleaved rounds; `{key: Timing}`.
 
     Each thunk is called once first (for a jitted function: the compilation,
-    recorded as `first` and excluded) and once more to size its inner loop:
+    recorded as `first` and excluded; skipped with `warm=True`, for thunks
+    the caller has already called once, `first` then NaN) and once more to size its inner loop:
     a round calls it k = ⌈inner_s / one call⌉ times back to back and records
     the mean. Round r times every thunk once, in order, so a change of the
     machine's load during the run hits all cases alike; the medians over the
@@ -176,9 +179,11 @@ def time_calls(calls: dict[Hashable, Callable[[], Any]], rounds: int, inner_s: f
     """
     inner, first = {}, {}
     for key, call in calls.items():
-        t0 = time.perf_counter()
-        call()
-        first[key] = time.perf_counter() - t0
+        first[key] = math.nan
+        if not warm:
+            t0 = time.perf_counter()
+            call()
+            first[key] = time.perf_counter() - t0
         t0 = time.perf_counter()
         call()
         inner[key] = max(1, math.ceil(inner_s / max(time.perf_counter() - t0, 1e-9)))
@@ -247,7 +252,7 @@ def compare(
         call = case.build(problem)
         extras[name] = check(problem, case.convert(call()))
         calls[name] = call
-    times = time_calls(calls, rounds)
+    times = time_calls(calls, rounds, warm=True)  # the check's call compiled each
     extra_columns = list(dict.fromkeys(c for cells in extras.values() for c in cells))
     base = times[baseline].wall if baseline in times else None
     peers = [case.peer for case in cases.values()]
@@ -278,7 +283,8 @@ def ms(seconds: float) -> str:
 
 
 def script_args(description: str, quick_rounds: int = 3, full_rounds: int = 10):
-    """The command line every benchmark script takes: `--quick` (a smoke run) and `--rounds`."""
+    """The command line every benchmark script takes: `--quick` (a smoke run: fewer rounds, and
+    smaller or fewer cases where the script says so) and `--rounds`."""
     import argparse
 
     parser = argparse.ArgumentParser(description=description)

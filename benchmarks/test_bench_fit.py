@@ -43,14 +43,14 @@ GROUP_ROBUST = "1,000 fits of 50 points, 30% outliers -> H (f32)"
 CORNERS = np.array([[0.0, 0.0], [639.0, 0.0], [639.0, 479.0], [0.0, 479.0]])
 
 
-def _noisy_problems(rng):
-    """BATCH random mild homographies, POINTS source points each, and their noisy images."""
-    src = rng.uniform(0, [640, 480], (BATCH, POINTS, 2))
-    H = np.eye(3) + rng.normal(0, 0.05, (BATCH, 3, 3))
-    H[:, 2, :2] = rng.uniform(-2e-4, 2e-4, (BATCH, 2))
-    H[:, :2, 2] = rng.uniform(-40, 40, (BATCH, 2))
+def _noisy_problems(rng, batch):
+    """`batch` random mild homographies, POINTS source points each, and their noisy images."""
+    src = rng.uniform(0, [640, 480], (batch, POINTS, 2))
+    H = np.eye(3) + rng.normal(0, 0.05, (batch, 3, 3))
+    H[:, 2, :2] = rng.uniform(-2e-4, 2e-4, (batch, 2))
+    H[:, :2, 2] = rng.uniform(-40, 40, (batch, 2))
     H[:, 2, 2] = 1
-    return src, H, common.map_points(H, src) + rng.normal(0, NOISE_PX, (BATCH, POINTS, 2))
+    return src, H, common.map_points(H, src) + rng.normal(0, NOISE_PX, (batch, POINTS, 2))
 
 
 def _rms(H, src, dst):
@@ -73,8 +73,8 @@ def _fit(**options):
 # ---------------------------------------------------------------- noisy inliers
 
 
-def problem():
-    src, _, dst = _noisy_problems(np.random.default_rng(11))
+def problem(batch=BATCH):
+    src, _, dst = _noisy_problems(np.random.default_rng(11), batch)
     src32, dst32 = src.astype(np.float32), dst.astype(np.float32)
     p = dict(src=src32, dst=dst32, src64=src32.astype(np.float64), dst64=dst32.astype(np.float64),
              src_j=jnp.asarray(src32), dst_j=jnp.asarray(dst32), fit=_fit())  # fmt: skip
@@ -101,7 +101,7 @@ def _kornia(solver=None):
         import torch
 
         src, dst = torch.from_numpy(p["src"]), torch.from_numpy(p["dst"])
-        weights = torch.ones(BATCH, POINTS)
+        weights = torch.ones(src.shape[:2])
 
         def run():
             with torch.inference_mode():
@@ -139,21 +139,22 @@ ROUNDS = {"jaxtex": 20, "opencv": 10, "kornia": 10}
 # ------------------------------------------------------ 30% gross outliers
 
 
-def outliers_problem():
+def outliers_problem(batch=BATCH):
     """The same kind of problems with 15 of the 50 destinations replaced by uniform points in the image."""
     rng = np.random.default_rng(12)
-    src, H, dst = _noisy_problems(rng)
-    bad = np.argsort(rng.uniform(size=(BATCH, POINTS)), axis=1)[:, : int(0.3 * POINTS)]
+    src, H, dst = _noisy_problems(rng, batch)
+    bad = np.argsort(rng.uniform(size=(batch, POINTS)), axis=1)[:, : int(0.3 * POINTS)]
     np.put_along_axis(dst[..., 0], bad, rng.uniform(0, 640, bad.shape), axis=1)
     np.put_along_axis(dst[..., 1], bad, rng.uniform(0, 480, bad.shape), axis=1)
     src, dst = src.astype(np.float32), dst.astype(np.float32)
     return dict(src=src, dst=dst, src_j=jnp.asarray(src), dst_j=jnp.asarray(dst),
-                truth_corners=common.map_points(H, np.broadcast_to(CORNERS, (BATCH, 4, 2))))  # fmt: skip
+                truth_corners=common.map_points(H, np.broadcast_to(CORNERS, (batch, 4, 2))))  # fmt: skip
 
 
 def check_corners(problem, H):
     """The worst corner's error against the truth: mean, 99th percentile, share within 1 px (> 90 %)."""
-    mapped = common.map_points(np.asarray(H), np.broadcast_to(CORNERS, (BATCH, 4, 2)))
+    H = np.asarray(H)
+    mapped = common.map_points(H, np.broadcast_to(CORNERS, (len(H), 4, 2)))
     err = np.abs(mapped - problem["truth_corners"]).max(axis=(1, 2))
     assert np.mean(err < 1) > 0.9, np.mean(err < 1)
     return {"corner error, mean (px)": f"{err.mean():.3f}", "p99 (px)": f"{np.percentile(err, 99):.3f}",
@@ -200,14 +201,15 @@ def test_robust(bench, outliers, name):
 
 
 def main():
-    args = common.script_args(__doc__.split("\n")[0])
+    args = common.script_args(__doc__.split("\n")[0], full_rounds=5)
+    batch = 200 if args.quick else BATCH  # --quick: a fifth of the problems
     opencv = "loop of `cv2.findHomography(method=0)`"
-    noisy = f"{BATCH:,} fits of {POINTS} points with {NOISE_PX} px noise (float32)"
-    lines = common.compare(noisy, problem(), CASES, check, rounds=args.rounds, baseline=opencv)
-    robust = f"{BATCH:,} fits of {POINTS} points, 30% gross outliers (float32)"
+    noisy = f"{batch:,} fits of {POINTS} points with {NOISE_PX} px noise (float32)"
+    lines = common.compare(noisy, problem(batch), CASES, check, rounds=args.rounds, baseline=opencv)
+    robust = f"{batch:,} fits of {POINTS} points, 30% gross outliers (float32)"
     ransac = "loop of `cv2.findHomography(RANSAC, 3.0)`"
     lines += common.compare(
-        robust, outliers_problem(), ROBUST, check_corners, rounds=args.rounds, baseline=ransac
+        robust, outliers_problem(batch), ROBUST, check_corners, rounds=args.rounds, baseline=ransac
     )
     print("\n".join(lines))
 

@@ -86,9 +86,13 @@ def test_gradient(bench, warp, name):
     bench(CASES[name], warp, check, ROUNDS[CASES[name].peer])
 
 
+QUICK = ("forward", "∂/∂(image, H)", "kornia ∂/∂(image, H), autograd")  # --quick's cases
+
+
 def main():
     args = common.script_args(__doc__.split("\n")[0])
-    print("\n".join(common.compare(f"{SIZE}²×3 float32 bilinear warp, L = Σ warp²", problem(), CASES, check,
+    cases = {name: case for name, case in CASES.items() if not args.quick or name in QUICK}
+    print("\n".join(common.compare(f"{SIZE}²×3 float32 bilinear warp, L = Σ warp²", problem(), cases, check,
                                    rounds=args.rounds, baseline="forward", unit="forward")))  # fmt: skip
 
 

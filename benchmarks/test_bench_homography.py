@@ -66,15 +66,15 @@ def _tensor(t):
 # ---------------------------------------------------------------- quad → quad
 
 
-def quads_problem():
+def quads_problem(batch=BATCH):
     rng = np.random.default_rng(2)
 
     def draw():
-        q = _SQUARE + rng.uniform(-120, 120, (3 * BATCH, 4, 2))
-        return q[_convex(q)][:BATCH].astype(np.float32)
+        q = _SQUARE + rng.uniform(-120, 120, (3 * batch, 4, 2))
+        return q[_convex(q)][:batch].astype(np.float32)
 
     src, dst = draw(), draw()
-    assert len(src) == len(dst) == BATCH
+    assert len(src) == len(dst) == batch
     f = jax.jit(jax.vmap(jaxtex.quad_to_quad))
     src_j, dst_j = jnp.asarray(src), jnp.asarray(dst)
     reference = np.asarray(f(src_j, dst_j))
@@ -115,15 +115,15 @@ QUAD_ROUNDS = {"jaxtex": 200, "kornia": 200, "opencv": 30}
 # ---------------------------------------------------------------- points → H (DLT)
 
 
-def dlt_problem(n):
-    """BATCH exact correspondence sets of n points through random perspective H (w > 0 throughout)."""
+def dlt_problem(n, batch=BATCH):
+    """`batch` exact correspondence sets of n points through random perspective H (w > 0 throughout)."""
     rng = np.random.default_rng(3 + n)
     # Four random points are often nearly collinear: for n = 4, jittered square corners.
-    square = _SQUARE + rng.uniform(-120, 120, (BATCH, 4, 2))
-    src = square if n == 4 else rng.uniform(0, 512, (BATCH, n, 2))
-    H = np.eye(3) + rng.normal(0, 0.1, (BATCH, 3, 3))
-    H[:, 2, :2] = rng.uniform(-3e-4, 3e-4, (BATCH, 2))
-    H[:, :2, 2] = rng.uniform(-50, 50, (BATCH, 2))
+    square = _SQUARE + rng.uniform(-120, 120, (batch, 4, 2))
+    src = square if n == 4 else rng.uniform(0, 512, (batch, n, 2))
+    H = np.eye(3) + rng.normal(0, 0.1, (batch, 3, 3))
+    H[:, 2, :2] = rng.uniform(-3e-4, 3e-4, (batch, 2))
+    H[:, :2, 2] = rng.uniform(-50, 50, (batch, 2))
     src, dst = src.astype(np.float32), common.map_points(H, src).astype(np.float32)
     f = jax.jit(jax.vmap(jaxtex.homography_from_points))
     src_j, dst_j = jnp.asarray(src), jnp.asarray(dst)
@@ -192,14 +192,15 @@ def test_dlt(bench, dlt, name):
 
 
 def main():
-    args = common.script_args(__doc__.split("\n")[0])
+    args = common.script_args(__doc__.split("\n")[0], full_rounds=5)
+    batch = 1_000 if args.quick else BATCH  # --quick: a tenth of the problems
     opencv = "loop of `cv2.getPerspectiveTransform`"
-    lines = common.compare(f"{BATCH:,} quads → H (float32)", quads_problem(), QUADS, check,
-                           rounds=args.rounds, baseline=opencv)  # fmt: skip
+    title = f"{batch:,} quads → H (float32)"
+    lines = common.compare(title, quads_problem(batch), QUADS, check, rounds=args.rounds, baseline=opencv)
     for n in (4, 50):
-        title = f"{BATCH:,} DLT problems of {n} points → H (float32)"
+        title = f"{batch:,} DLT problems of {n} points → H (float32)"
         opencv = "loop of `cv2.findHomography(method=0)`"
-        lines += common.compare(title, dlt_problem(n), DLT, check, rounds=args.rounds, baseline=opencv)
+        lines += common.compare(title, dlt_problem(n, batch), DLT, check, rounds=args.rounds, baseline=opencv)
     print("\n".join(lines))
 
 

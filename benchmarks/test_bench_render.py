@@ -97,12 +97,16 @@ def test_render_effect(bench, scene, name):
     bench(CASES[name], scene, check, 10)
 
 
+QUICK = (BASE, "bump map (texture)", "trilinear filtering")  # --quick's cases (each one compiles)
+
+
 def main():
     args = common.script_args(__doc__.split("\n")[0])
+    cases = {name: case for name, case in CASES.items() if not args.quick or name in QUICK}
     title = f"{SHAPE[0]}×{SHAPE[1]} pixels: a textured sphere over a textured plane, one point light"
     print(
         "\n".join(
-            common.compare(title, problem(), CASES, check, rounds=args.rounds, baseline=BASE, unit="base")
+            common.compare(title, problem(), cases, check, rounds=args.rounds, baseline=BASE, unit="base")
         )
     )
 
