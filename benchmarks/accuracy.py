@@ -316,7 +316,8 @@ def facts(rows, extra):
         r = by[name]
         out.append(
             f"- Target {name} ≤ {target}× bilinear: **{r['ratio_cpu']:.1f}×** in CPU time "
-            f"({verdict(r['ratio_cpu'], target)}), {r['ratio']:.1f}× in wall time, {r['ratio_pre']:.1f}× in CPU "
+            f"({verdict(r['ratio_cpu'], target)}), {r['ratio']:.1f}× in wall time, {r['ratio_pre']:.1f}× "
+            "in CPU "
             f"time with `mipmap=` given ({verdict(r['ratio_pre'], target)})."
         )
     for a in (16, 8):
@@ -380,7 +381,7 @@ def plot(results, path):
     }
     fig, axes = plt.subplots(1, len(results), figsize=(7.5 * len(results), 6))
     axes = np.atleast_1d(axes)
-    for ax, (_scene, rows, _ref_info, _) in zip(axes, results):
+    for ax, (scene, rows, ref_info, _) in zip(axes, results):
         for r in rows:
             key = "ss" if "supersample" in r["options"] else r["options"]["filter"]
             ax.loglog(r["cpu"], r["rmse"], "o", color=colours[key], ms=7)
@@ -535,7 +536,8 @@ def run_scene(scene, repeats):
         r["ratio_pre"] = (r["cpu_pre"] if r["cpu_pre"] is not None else r["cpu"]) / bil["cpu"]
         print(
             f"  {r['label']:30s} RMSE {r['rmse']:.4f}  PSNR {r['psnr']:6.2f}  minified {r['rmse_min']:.4f}  "
-            f"wall {r['ms']:9.1f} ms/Mpx ×{r['ratio']:7.2f}  CPU {r['cpu']:9.1f} ms/Mpx ×{r['ratio_cpu']:7.2f}"
+            f"wall {r['ms']:9.1f} ms/Mpx ×{r['ratio']:7.2f}  CPU {r['cpu']:9.1f} ms/Mpx "
+            f"×{r['ratio_cpu']:7.2f}"
             + (f"  (mipmap given ×{r['ratio_pre']:.2f})" if r["cpu_pre"] is not None else ""),
             flush=True,
         )
@@ -566,24 +568,37 @@ def main():
         "# Anti-aliasing: accuracy vs time",
         "",
         (
-            f"Written by `.venv/bin/python benchmarks/accuracy.py` (jaxtex {REVISION} at the start of the run; "
+            f"Written by `.venv/bin/python benchmarks/accuracy.py` (jaxtex {REVISION} at the start of the "
+            "run; "
             "the script's docstring "
-            f"describes the scenes, the reference and the timing). Machine: {cpu_model()}, {os.cpu_count()} cores, "
-            f"CPU only ({jax.devices()[0].platform}); jax {jax.__version__}. Float32 timings; each number is the median "
-            f"over {args.repeats} interleaved rounds after a compiling warm-up call; whole run {elapsed:.0f} s "
-            f"({cpu_total:.0f} s of CPU). The machine was shared with other jobs (load average {load}), so wall times "
-            "are noisy: compare ratios within one table (same run, same pixels), and prefer the CPU-time columns "
-            "(the process's user + system time over all its threads), which another job's load hardly changes."
+            f"describes the scenes, the reference and the timing). Machine: {cpu_model()}, "
+            f"{os.cpu_count()} cores, "
+            f"CPU only ({jax.devices()[0].platform}); jax {jax.__version__}. Float32 timings; each number "
+            "is the median "
+            f"over {args.repeats} interleaved rounds after a compiling warm-up call; whole run "
+            f"{elapsed:.0f} s "
+            f"({cpu_total:.0f} s of CPU). The machine was shared with other jobs (load average {load}), so "
+            "wall times "
+            "are noisy: compare ratios within one table (same run, same pixels), and prefer the CPU-time "
+            "columns "
+            "(the process's user + system time over all its threads), which another job's load hardly "
+            "changes."
         ),
         "",
         (
-            "**Reference**: each output pixel's box-filtered preimage of the level-0 bilinear reconstruction, "
-            '`warp_backward(filter="bilinear", supersample=N, wrap="border")` in float64 (N×N sub-samples per '
-            "pixel). **Scored**: the pixels whose reference coverage is 1 — all N² sub-samples in front of the horizon "
-            'and all their bilinear taps inside the texture. "RMSE minified": the scored pixels whose footprint\'s '
+            "**Reference**: each output pixel's box-filtered preimage of the level-0 bilinear "
+            "reconstruction, "
+            '`warp_backward(filter="bilinear", supersample=N, wrap="border")` in float64 (N×N sub-samples '
+            'per '
+            "pixel). **Scored**: the pixels whose reference coverage is 1 — all N² sub-samples in front of "
+            "the horizon "
+            'and all their bilinear taps inside the texture. "RMSE minified": the scored pixels whose '
+            'footprint\'s '
             "larger singular value exceeds 1 texel per pixel. Times are per megapixel of the whole output. "
-            '"`mipmap=` given": the pyramid is built once outside the timed call (lookup cost only); otherwise '
-            "`warp_backward` builds it on every call, its default. Taps: texel reads per output pixel that the code "
+            '"`mipmap=` given": the pyramid is built once outside the timed call (lookup cost only); '
+            'otherwise '
+            "`warp_backward` builds it on every call, its default. Taps: texel reads per output pixel that "
+            "the code "
             "evaluates at most (static: masked anisotropic probes and EWA taps outside the ellipse included; "
             "probes and EWA scan lines that no pixel of a block of rows needs are skipped at run time)."
         ),
@@ -595,10 +610,14 @@ def main():
             f"## {scene['title']}",
             "",
             (
-                f"{h}×{w} output, {TEXTURE}×{TEXTURE}×{scene['texture'].shape[2]} texture, wrap `{scene['wrap']}`. "
-                f"Reference N = {ref_info['n']} ({ref_info['n'] ** 2} sub-samples per pixel); RMSE between the "
-                f"N/2 and N references {ref_info['rmse_half']:.1e}. Scored: {ref_info['scored']} of {h * w} pixels, "
-                f"{ref_info['minified']} of them minified; footprint on scored pixels {ref_info['sigma_min']:.2f} to "
+                f"{h}×{w} output, {TEXTURE}×{TEXTURE}×{scene['texture'].shape[2]} texture, wrap "
+                f"`{scene['wrap']}`. "
+                f"Reference N = {ref_info['n']} ({ref_info['n'] ** 2} sub-samples per pixel); RMSE between "
+                "the "
+                f"N/2 and N references {ref_info['rmse_half']:.1e}. Scored: {ref_info['scored']} of "
+                f"{h * w} pixels, "
+                f"{ref_info['minified']} of them minified; footprint on scored pixels "
+                f"{ref_info['sigma_min']:.2f} to "
                 f"{ref_info['sigma_max']:.1f} texels per pixel (larger singular value), axis ratio up to "
                 f"{ref_info['aniso_max']:.1f}."
             ),
