@@ -101,7 +101,11 @@ def main():
         versions[args.against] = importlib.import_module(name)
     cores = "one pinned core, XLA single-threaded" if args.one_core else f"{os.cpu_count()} cores"
     load = common.load_text(os.getloadavg())
-    print(f"{cores}; {args.repeats} interleaved rounds, medians; load at start {load}")
+    print(
+        f"{cores}; {args.repeats} interleaved rounds, medians of CPU time per call; load at start {load}. "
+        "*Pyramid built*: `warp_backward` builds the MIP chain in the call (its default); *given*: "
+        "`mipmap=` built once outside (as a renderer keeps a texture's chain), the filter's own cost."
+    )
     for scene in common.scenes()[: 1 if args.quick else None]:
         texture = jnp.asarray(scene["texture"], jnp.float32)
         H = jnp.asarray(scene["H"], jnp.float32)
@@ -111,7 +115,7 @@ def main():
                 cases[(version,) + key] = case
         times = common.time_calls({key: common.ready(f, *a) for key, (f, a) in cases.items()}, args.repeats)
         w_bil, c_bil = times["now", "bilinear", "built"].wall, times["now", "bilinear", "built"].cpu
-        print(f"\n{scene['title']} ({scene['out_shape'][0]}×{scene['out_shape'][1]})\n")
+        print(f"\n### {scene['title']} ({scene['out_shape'][0]}×{scene['out_shape'][1]})\n")
         print(
             "| filter | CPU ms, pyramid built | × bilinear | CPU ms, pyramid given | × bilinear "
             "| wall × bilinear, built | compile s |"

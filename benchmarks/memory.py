@@ -1,4 +1,6 @@
-"""Peak memory of one warp, in a fresh process: `python benchmarks/memory.py FILTER SIZE [MAX_ANISOTROPY]`.
+"""Peak memory of one warp, each in a fresh process.
+
+    .venv/bin/python benchmarks/memory.py FILTER SIZE [MAX_ANISOTROPY]
 
 Warps a SIZE×SIZE×3 float32 image onto a SIZE×SIZE output through a
 minifying, tilted homography with `warp_backward(filter=FILTER)` (jitted,

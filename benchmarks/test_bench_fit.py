@@ -202,14 +202,15 @@ def test_robust(bench, outliers, name):
 
 def main():
     args = common.script_args(__doc__.split("\n")[0], full_rounds=5)
-    batch = 200 if args.quick else BATCH  # --quick: a fifth of the problems
+    # --quick: a fifth of the noisy problems; all the outlier ones, whose check is a share of them.
+    batch = 200 if args.quick else BATCH
     opencv = "loop of `cv2.findHomography(method=0)`"
     noisy = f"{batch:,} fits of {POINTS} points with {NOISE_PX} px noise (float32)"
     lines = common.compare(noisy, problem(batch), CASES, check, rounds=args.rounds, baseline=opencv)
-    robust = f"{batch:,} fits of {POINTS} points, 30% gross outliers (float32)"
+    robust = f"{BATCH:,} fits of {POINTS} points, 30% gross outliers (float32)"
     ransac = "loop of `cv2.findHomography(RANSAC, 3.0)`"
     lines += common.compare(
-        robust, outliers_problem(batch), ROBUST, check_corners, rounds=args.rounds, baseline=ransac
+        robust, outliers_problem(), ROBUST, check_corners, rounds=args.rounds, baseline=ransac
     )
     print("\n".join(lines))
 
