@@ -1,8 +1,8 @@
 """Every benchmark figure the README promises, in one command that writes `benchmarks/RESULTS.md`.
 
-    .venv/bin/python benchmarks/run.py              # full run (~15 minutes on 2 cores), writes RESULTS.md
+    .venv/bin/python benchmarks/run.py              # full run (10–15 minutes on 2 cores), writes RESULTS.md
     .venv/bin/python benchmarks/run.py --quick      # smoke run (a few minutes), prints the page instead
-    .venv/bin/python benchmarks/run.py --accuracy   # also rerun accuracy.py (accuracy.md, several minutes)
+    .venv/bin/python benchmarks/run.py --accuracy   # also rerun accuracy.py (accuracy.md, 3–6 minutes more)
 
 Each section runs in its own process (`python benchmarks/X.py`, from the
 repository root), so that one cannot disturb the next and each starts with

@@ -77,7 +77,10 @@ def test_mipmap(bench, pyramid, name):
 def main():
     args = common.script_args(__doc__.split("\n")[0])
     title, opencv = f"{SIZE}²×3 float32, 2×2 box down to 1×1", "`cv2.resize(INTER_AREA)` per level"
-    print("\n".join(common.compare(title, problem(), CASES, check, rounds=args.rounds, baseline=opencv)))
+    lines = common.compare(
+        title, problem(), CASES, check, rounds=args.rounds, baseline=opencv, unit="OpenCV levels"
+    )
+    print("\n".join(lines))
 
 
 if __name__ == "__main__":
