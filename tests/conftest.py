@@ -1,5 +1,5 @@
 """Test-process settings: float64 available, rank promotion an error, bounded hypothesis,
-and the scripts of `background`-marked tests started early (`tests/background.py`).
+and the scripts of `background`-marked tests started early, once per run (`tests/background.py`).
 
 x64 is enabled for the whole process so that gradients can be checked
 against finite differences in float64; tests of float32 inputs still assert
@@ -33,6 +33,12 @@ def pytest_configure(config):
     config.addinivalue_line(
         "markers", "background(command): the test checks a script started at collection (tests/background.py)"
     )
+    background.configure(config)
+
+
+@pytest.hookimpl(optionalhook=True)  # an xdist hook: absent without xdist or with -p no:xdist
+def pytest_configure_node(node):
+    background.configure_node(node)
 
 
 def pytest_collection_modifyitems(items):
@@ -47,5 +53,5 @@ def pytest_collection_finish(session):
         background.start(item)
 
 
-def pytest_sessionfinish(session):
-    background.stop_all()
+def pytest_unconfigure(config):
+    background.finish(config)
