@@ -68,10 +68,17 @@ def main() -> None:
 
     before, diff_before = rms(jnp.eye(3))
     after, diff_after = rms(fit.H)
-    corner = np.abs(np.asarray(jaxtex.apply_homography(fit.H, jnp.asarray(moved, jnp.float32))) - corners).max()
-    print(f"result: {optx.RESULTS[fit.result] or 'successful'}; steps per level (finest first): {fit.num_steps}")
+    corner = np.abs(
+        np.asarray(jaxtex.apply_homography(fit.H, jnp.asarray(moved, jnp.float32))) - corners
+    ).max()
+    print(
+        f"result: {optx.RESULTS[fit.result] or 'successful'}; steps per level (finest first): {fit.num_steps}"
+    )
     print(f"photometric RMS: before {before:.4f}, after {after:.4f} (the image's noise alone: 0.0100)")
-    print(f"corner error against the true homography: {corner:.3f} px (identity: {np.abs(moved - corners).max():.1f} px)")
+    print(
+        f"corner error against the true homography: {corner:.3f} px "
+        f"(identity: {np.abs(moved - corners).max():.1f} px)"
+    )
 
     gap = np.ones((h, 6, 3), np.float32)
     panels = [template, np.clip(image, 0, 1), np.clip(4 * diff_before, 0, 1), np.clip(4 * diff_after, 0, 1)]

@@ -75,7 +75,9 @@ def main() -> None:
     for name, H in fits.items():
         e = np.linalg.norm(np.asarray(jaxtex.apply_homography(H, src) - dst), axis=1)
         corner = float(jnp.max(jnp.linalg.norm(jaxtex.apply_homography(H, corners) - truth_corners, axis=1)))
-        print(f"{name:34s} {np.sqrt(np.mean(e**2)):20.2f} {np.sqrt(np.mean(e[good] ** 2)):21.2f} {corner:14.2f}")
+        print(
+            f"{name:34s} {np.sqrt(np.mean(e**2)):20.2f} {np.sqrt(np.mean(e[good] ** 2)):21.2f} {corner:14.2f}"
+        )
 
     def blended(H):
         warped, mask = jaxtex.warp_backward(photo, H, VIEW_SHAPE, filter="trilinear", return_mask=True)

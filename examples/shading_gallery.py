@@ -53,7 +53,10 @@ def main() -> None:
     photo = skimage.transform.resize(skimage.data.astronaut(), (128, 256), anti_aliasing=True)
     photo = jnp.asarray(photo, jnp.float32)
     camera = jaxtex.PinholeCamera.look_at([0.0, -5.0, 1.2], [0.0, 0.0, 0.0], shape, fov_y=40.0)
-    lights = (jaxtex.PointLight([4.0, -4.0, 5.0], [0.9, 0.9, 0.9]), jaxtex.PointLight([-5.0, -2.0, 1.0], [0.3, 0.3, 0.4]))
+    lights = (
+        jaxtex.PointLight([4.0, -4.0, 5.0], [0.9, 0.9, 0.9]),
+        jaxtex.PointLight([-5.0, -2.0, 1.0], [0.3, 0.3, 0.4]),
+    )
 
     # 1. S-mapping onto a cylinder and a sphere; trilinear filtering by exact derivatives.
     textured = jaxtex.Material(texture=photo, filter="trilinear")
@@ -74,14 +77,22 @@ def main() -> None:
         return 0.5 + 0.5 * jnp.sin(24 * jnp.pi * uv[0]) * jnp.sin(12 * jnp.pi * uv[1])
 
     bumpy = jaxtex.Material(
-        colour=jnp.array([0.8, 0.35, 0.2]), bump_function=dimples, bump_scale=0.03, specular=0.6, shininess=40.0
+        colour=jnp.array([0.8, 0.35, 0.2]),
+        bump_function=dimples,
+        bump_scale=0.03,
+        specular=0.6,
+        shininess=40.0,
     )
-    scene = jaxtex.Scene(camera, (jaxtex.SceneObject(jaxtex.Sphere([0.0, 0.0, 0.0], 1.2), bumpy),), lights, ambient=0.15)
+    scene = jaxtex.Scene(
+        camera, (jaxtex.SceneObject(jaxtex.Sphere([0.0, 0.0, 0.0], 1.2), bumpy),), lights, ambient=0.15
+    )
     save(args.out_dir / "bump.png", render(scene))
 
     # 3. Environment mapping: the reflected view ray indexes a lat-long map.
     mirror = jaxtex.Material(colour=jnp.array([0.9, 0.9, 0.9]), reflectivity=0.9)
-    scene = jaxtex.Scene(camera, (jaxtex.SceneObject(jaxtex.Sphere([0.0, 0.0, 0.0], 1.2), mirror),), environment=sky())
+    scene = jaxtex.Scene(
+        camera, (jaxtex.SceneObject(jaxtex.Sphere([0.0, 0.0, 0.0], 1.2), mirror),), environment=sky()
+    )
     save(args.out_dir / "mirror.png", render(scene))
 
     # 4. Real bump (displacement) vs fake bump (bump mapping) of the same height field.

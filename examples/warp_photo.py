@@ -33,10 +33,16 @@ def main() -> None:
     dst_from_src = jaxtex.quad_to_quad(corners, target)
 
     warped, mask = jaxtex.warp_backward(
-        photo, dst_from_src, out_shape, filter=args.filter, border=jnp.array([0.2, 0.3, 0.4]), return_mask=True
+        photo,
+        dst_from_src,
+        out_shape,
+        filter=args.filter,
+        border=jnp.array([0.2, 0.3, 0.4]),
+        return_mask=True,
     )
     iio.imwrite(args.out, np.asarray(jnp.clip(warped, 0, 1) * 255).astype(np.uint8))
-    print(f"wrote {args.out}: {out_shape[0]}x{out_shape[1]}, {float(mask.mean()):.1%} of it covered by the photo")
+    covered = float(mask.mean())
+    print(f"wrote {args.out}: {out_shape[0]}x{out_shape[1]}, {covered:.1%} of it covered by the photo")
     print("dst_from_src =\n", np.asarray(dst_from_src))
 
 

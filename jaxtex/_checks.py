@@ -32,7 +32,7 @@ def check_shape(name: str, x, expected: Sequence[int | None], *, leading: bool =
 
 
 def as_shaped(name: str, x, expected: Sequence[int | None], *, leading: bool = False) -> jax.Array:
-    """`x` as a JAX array of shape `expected` (`None` = any size; `leading` as in `check_shape`), or its error."""
+    """`x` as a JAX array of shape `expected` (`None` for any size; see `check_shape`), or an error."""
     x = jnp.asarray(x)
     check_shape(name, x, expected, leading=leading)
     return x

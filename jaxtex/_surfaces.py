@@ -182,7 +182,8 @@ class Cylinder(AbstractSurface):
     def point(self, uv):
         uv = as_shaped("uv", uv, (2,))
         phi = TWO_PI * uv[0]
-        local = jnp.stack([self.radius * jnp.cos(phi), self.radius * jnp.sin(phi), self.height * (0.5 - uv[1])])
+        z = self.height * (0.5 - uv[1])
+        local = jnp.stack([self.radius * jnp.cos(phi), self.radius * jnp.sin(phi), z])
         return self.center + self.world_from_local @ local
 
     def uv(self, point):

@@ -89,7 +89,9 @@ def assert_vmap_matches_loop(f, *batched_args, rtol=1e-6, atol=1e-6):
     n = jax.tree_util.tree_leaves(batched_args)[0].shape[0]
     looped = [f(*(jax.tree_util.tree_map(lambda a: a[i], batched_args))) for i in range(n)]
     looped = jax.tree_util.tree_map(lambda *xs: np.stack(xs), *looped)
-    jax.tree_util.tree_map(lambda a, b: np.testing.assert_allclose(a, b, rtol=rtol, atol=atol), batched, looped)
+    jax.tree_util.tree_map(
+        lambda a, b: np.testing.assert_allclose(a, b, rtol=rtol, atol=atol), batched, looped
+    )
 
 
 def assert_dtype(x, dtype):
@@ -111,7 +113,12 @@ def catmull_rom_weights(t):
     """Weights of the taps at floor(x) + (−1, 0, 1, 2) for t = x − floor(x) (Keys a = −½)."""
     t = np.asarray(t, np.float64)[..., None]
     return np.concatenate(
-        [(-(t**3) + 2 * t**2 - t) / 2, (3 * t**3 - 5 * t**2 + 2) / 2, (-3 * t**3 + 4 * t**2 + t) / 2, (t**3 - t**2) / 2],
+        [
+            (-(t**3) + 2 * t**2 - t) / 2,
+            (3 * t**3 - 5 * t**2 + 2) / 2,
+            (-3 * t**3 + 4 * t**2 + t) / 2,
+            (t**3 - t**2) / 2,
+        ],
         axis=-1,
     )
 
@@ -150,7 +157,9 @@ def reference_remap(image, xy, filter, wrap, border=0.0):
     iy, wy = reference_taps(xy[..., 1], filter)
     rows = iy.astype(np.int64)[..., :, None] + pad
     cols = ix.astype(np.int64)[..., None, :] + pad
-    assert rows.min() >= 0 and cols.min() >= 0 and rows.max() < padded.shape[0] and cols.max() < padded.shape[1]
+    assert (
+        rows.min() >= 0 and cols.min() >= 0 and rows.max() < padded.shape[0] and cols.max() < padded.shape[1]
+    )
     texels = padded[rows, cols]  # (..., taps_y, taps_x, C)
     return np.einsum("...j,...k,...jkc->...c", wy, wx, texels)
 

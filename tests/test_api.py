@@ -32,7 +32,9 @@ def test_options_are_keyword_only():
     for name, fn in public_functions().items():
         for p in inspect.signature(fn).parameters.values():
             if p.default is not inspect.Parameter.empty and (name, p.name) not in POSITIONAL_DEFAULTS:
-                assert p.kind is inspect.Parameter.KEYWORD_ONLY, f"jaxtex.{name}: option `{p.name}` must be keyword-only"
+                assert p.kind is inspect.Parameter.KEYWORD_ONLY, (
+                    f"jaxtex.{name}: option `{p.name}` must be keyword-only"
+                )
 
 
 def test_arguments_are_annotated():

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from helpers import (
     assert_dtype,
-    assert_raises_wrong_shape,
     assert_eager_matches_jit,
+    assert_raises_wrong_shape,
     assert_vmap_matches_loop,
     numerical_grad,
 )
@@ -297,7 +297,8 @@ def test_look_at_refuses_a_view_along_up():
     with pytest.raises(Exception, match="not parallel to the view direction"):
         jaxtex.PinholeCamera.look_at([0.0, 0.0, 5.0], [0.0, 0.0, 0.0], (4, 6))
     with pytest.raises(Exception, match="not parallel to the view direction"):
-        jax.jit(lambda e: jaxtex.PinholeCamera.look_at(e, [0.0, 0.0, 0.0], (4, 6)).world_from_camera)(jnp.array([0.0, 0.0, 5.0]))
+        look = jax.jit(lambda e: jaxtex.PinholeCamera.look_at(e, [0.0, 0.0, 0.0], (4, 6)).world_from_camera)
+        look(jnp.array([0.0, 0.0, 5.0]))
     # A tilted view with the same up is fine.
     camera = jaxtex.PinholeCamera.look_at([0.0, -1.0, 5.0], [0.0, 0.0, 0.0], (4, 6))
     assert bool(jnp.all(jnp.isfinite(camera.world_from_camera)))

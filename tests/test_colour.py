@@ -4,9 +4,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import assert_dtype, assert_eager_matches_jit, assert_grad_matches_fd, assert_vmap_matches_loop
 
 import jaxtex
-from helpers import assert_dtype, assert_eager_matches_jit, assert_grad_matches_fd, assert_vmap_matches_loop
 
 
 def test_published_values():

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import assert_dtype, assert_eager_matches_jit, assert_vmap_matches_loop, numerical_grad, frame
+from helpers import assert_dtype, assert_eager_matches_jit, assert_vmap_matches_loop, frame, numerical_grad
 
 import jaxtex
 
@@ -42,7 +42,10 @@ def direction_of(uv):
 
 
 def height_of(params):
-    """B(uv) = a·(0.6 x y + 0.4 sin 3z) + b·exp(−|d − d₀|²/w²) + c, d = direction_of(uv); |B| ≤ 0.7|a| + |b| + |c|."""
+    """B(uv) = a·(0.6 x y + 0.4 sin 3z) + b·exp(−|d − d₀|²/w²) + c, d = direction_of(uv).
+
+    |B| ≤ 0.7|a| + |b| + |c|.
+    """
     a, b, c = params[0], params[1], params[2]
 
     def height(uv):

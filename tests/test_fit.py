@@ -59,7 +59,9 @@ def rms_transfer(H, src, dst):
 
 def rms_symmetric(H, src, dst):
     back = project(np.linalg.inv(np.asarray(H, np.float64)), dst)
-    return np.sqrt(np.mean(np.sum((project(H, src) - dst) ** 2, axis=1) + np.sum((back - src) ** 2, axis=1)) / 2)
+    return np.sqrt(
+        np.mean(np.sum((project(H, src) - dst) ** 2, axis=1) + np.sum((back - src) ** 2, axis=1)) / 2
+    )
 
 
 def corner_error(H, reference=H_TRUE, corners=CORNERS):
@@ -105,7 +107,10 @@ def test_geometric_error_is_at_most_that_of_kornia_and_scikit_image():
             kornia.geometry.homography.find_homography_dlt, src, dst, solver="svd"
         ),
         "kornia find_homography_dlt_iterated": _kornia(
-            kornia.geometry.homography.find_homography_dlt_iterated, src, dst, weights=torch.ones(1, N, dtype=torch.float64)
+            kornia.geometry.homography.find_homography_dlt_iterated,
+            src,
+            dst,
+            weights=torch.ones(1, N, dtype=torch.float64),
         ),
         "skimage ProjectiveTransform": skimage.transform.ProjectiveTransform.from_estimate(src, dst).params,
         "jaxtex DLT": np.asarray(jaxtex.homography_from_points(src, dst)),
@@ -123,8 +128,12 @@ def test_geometric_error_is_at_most_that_of_kornia_and_scikit_image():
 def test_exact_data_agree_with_the_peers():
     src, dst, _ = data(2)
     ours = np.asarray(fit(src, dst).H)
-    np.testing.assert_allclose(ours, _kornia(kornia.geometry.homography.find_homography_dlt, src, dst), atol=1e-8)
-    np.testing.assert_allclose(ours, skimage.transform.ProjectiveTransform.from_estimate(src, dst).params, atol=1e-8)
+    np.testing.assert_allclose(
+        ours, _kornia(kornia.geometry.homography.find_homography_dlt, src, dst), atol=1e-8
+    )
+    np.testing.assert_allclose(
+        ours, skimage.transform.ProjectiveTransform.from_estimate(src, dst).params, atol=1e-8
+    )
 
 
 def test_symmetric_loss_minimizes_the_symmetric_error():
@@ -136,7 +145,9 @@ def test_symmetric_loss_minimizes_the_symmetric_error():
     # Each fit is the better one at its own objective.
     assert rms_symmetric(symmetric.H, src, dst) < rms_symmetric(transfer.H, src, dst)
     assert rms_transfer(transfer.H, src, dst) < rms_transfer(symmetric.H, src, dst)
-    assert rms_symmetric(symmetric.H, src, dst) < rms_symmetric(np.asarray(jaxtex.homography_from_points(src, dst)), src, dst)
+    assert rms_symmetric(symmetric.H, src, dst) < rms_symmetric(
+        np.asarray(jaxtex.homography_from_points(src, dst)), src, dst
+    )
 
 
 # -------------------------------------------------------------- robustness
@@ -369,7 +380,9 @@ def _box_weights(n_fine, n_coarse, scale, offset):
     centre = scale * np.arange(n_coarse) + offset
     lo, hi = centre - scale / 2, centre + scale / 2
     i = np.arange(n_fine)
-    overlap = np.clip(np.minimum(hi[:, None], i[None] + 0.5) - np.maximum(lo[:, None], i[None] - 0.5), 0, None)
+    overlap = np.clip(
+        np.minimum(hi[:, None], i[None] + 0.5) - np.maximum(lo[:, None], i[None] - 0.5), 0, None
+    )
     return overlap / scale
 
 
@@ -418,7 +431,9 @@ def _camera_pair():
 
     def render(photo_from_out):
         full = S @ photo_from_out @ np.linalg.inv(S)  # output full-res → photo full-res
-        out = skimage.transform.warp(photo, skimage.transform.ProjectiveTransform(full), output_shape=(4 * h, 4 * w), order=1)
+        out = skimage.transform.warp(
+            photo, skimage.transform.ProjectiveTransform(full), output_shape=(4 * h, 4 * w), order=1
+        )
         return skimage.transform.downscale_local_mean(out, (4, 4)).astype(np.float32)[..., None]
 
     return render(crop), render(crop @ template_from_image), template_from_image, moved, corners
@@ -428,7 +443,7 @@ _align = jax.jit(jaxtex.align_images, static_argnames=("levels",))
 
 
 def test_align_images_recovers_a_known_homography_to_a_tenth_of_a_pixel():
-    template, image, truth, moved, corners = _camera_pair()
+    template, image, _, moved, corners = _camera_pair()
     result = _align(template, image, levels=2)
     assert result.result == RESULTS.successful
     assert_dtype((result.H, result.rms_error), np.float32)

@@ -258,10 +258,7 @@ def test_user_pyramid_is_honoured_by_every_mip_filter():
     # EWA hands over to bilinear below a 2-texel major axis; 2^0.3 is below.
     for filter in MIP:
         got = lookup(filter, np.full((P, 2), 0.5), J, mipmap=USER_MIPMAP)[:, 0]
-        if filter == "nearest_mipmap":
-            expected = np.floor(lams + 0.5) + 1
-        else:
-            expected = np.minimum(lams, 4) + 1
+        expected = np.floor(lams + 0.5) + 1 if filter == "nearest_mipmap" else np.minimum(lams, 4) + 1
         if filter == "ewa":
             blend = np.clip(lams, 0, 1)  # log2 of the major axis
             expected = 1 + blend * (expected - 1)
@@ -326,10 +323,15 @@ def test_trilinear_blends_adjacent_levels_linearly():
 # Coordinates at which some wrap's index arithmetic turns: the edges, whole
 # and half periods (1 for repeat, 2 for mirror) and just either side of them,
 # beyond the image on both sides, and far away.
-_EDGES = [-2.5, -1.0, -1e-9, 0.0, 1e-9, 1 / 32, 0.5, 1 - 1e-9, 1.0, 1 + 1e-9, 1.5, 2 - 1e-9, 2.0, 2 + 1e-9, 3.7, 1e3 + 0.3]
+_EDGES = [-2.5, -1.0, -1e-9, 0.0, 1e-9, 1 / 32, 0.5, 1 - 1e-9, 1.0, 1 + 1e-9, 1.5, 2 - 1e-9, 2.0, 2 + 1e-9,
+          3.7, 1e3 + 0.3]  # fmt: skip
 # Each along one axis with the other inside the image, and along the diagonal.
 EDGE_UV = np.concatenate(
-    [np.stack([_EDGES, np.full(16, 0.3)], -1), np.stack([np.full(16, 0.6), _EDGES], -1), np.stack([_EDGES] * 2, -1)]
+    [
+        np.stack([_EDGES, np.full(16, 0.3)], -1),
+        np.stack([np.full(16, 0.6), _EDGES], -1),
+        np.stack([_EDGES] * 2, -1),
+    ]
 )
 
 
@@ -366,7 +368,9 @@ def test_nearest_mipmap_ties_go_to_the_finer_level():
     # bias; half-to-even rounding would pick level 2 for both.
     for bias, k in ((0.5, 1), (1.5, 2)):
         got = lookup("nearest_mipmap", UV, texel_footprint_of_level(1)[None], lod_bias=bias)
-        np.testing.assert_allclose(got, bilinear_on_level(k, UV), rtol=0, atol=1e-12, err_msg=f"λ = {1 + bias}")
+        np.testing.assert_allclose(
+            got, bilinear_on_level(k, UV), rtol=0, atol=1e-12, err_msg=f"λ = {1 + bias}"
+        )
 
 
 def test_lod_bias_and_measure_options():
@@ -478,7 +482,7 @@ def reference_ewa_level(level, uv, d0, d1, wrap, border):
     weight = np.where(r2 < 1, np.exp(-2 * r2) - np.exp(-2), 0.0)
     texels = level[_wrap_index(T, h, wrap), _wrap_index(S, w, wrap)]
     if wrap == "border":
-        outside = (S < 0) | (S >= w) | (T < 0) | (T >= h)
+        outside = (S < 0) | (w <= S) | (T < 0) | (h <= T)
         texels = np.where(outside[..., None], border, texels)
     return np.einsum("ij,ijc->c", weight, texels) / weight.sum()
 
@@ -506,7 +510,7 @@ def reference_ewa(mipmap, uv, J_uv, wrap, border, bil):
         minor_len = major_len / MAX_ANISOTROPY
         minor = unit * minor_len
     lam = float(np.clip(math.log2(minor_len), 0, len(levels) - 1)) if minor_len > 0 else 0.0
-    lower = int(math.floor(lam))
+    lower = math.floor(lam)
     upper = min(lower + 1, len(levels) - 1)
     a = reference_ewa_level(levels[lower], uv, major, minor, wrap, border)
     b = reference_ewa_level(levels[upper], uv, major, minor, wrap, border)
@@ -632,7 +636,9 @@ def test_ewa_of_a_ramp_is_the_ramp_at_the_centre():
     error_in_texels = np.abs(lookup("ewa", uv, J, mipmap=RAMP) - uv) * np.array([WIDTH, HEIGHT])
     assert error_in_texels.max() < 0.1
     # The level-1 texel centres are half-lattice points of levels 0 and 1: exact.
-    corners = np.array([[5, 5], [7, 5], [9, 7], [7, 7], [9, 5], [5, 7], [7, 5], [9, 7]])  # odd: level-0 corners
+    corners = np.array(
+        [[5, 5], [7, 5], [9, 7], [7, 7], [9, 5], [5, 7], [7, 5], [9, 7]]
+    )  # odd: level-0 corners
     uv = corners / np.array([WIDTH, HEIGHT])
     np.testing.assert_allclose(lookup("ewa", uv, J, mipmap=RAMP), uv, rtol=0, atol=1e-13)
 
@@ -788,8 +794,6 @@ def test_sample_mipmap_eager_matches_jit(variant):
     assert_eager_matches_jit(f, MIPMAP, UV, SMOOTH, rtol=1e-12, atol=1e-12)
 
 
-
-
 def stacked(*trees):
     return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *trees)
 
@@ -902,9 +906,7 @@ def warp(image, H, *, filter, supersample=1):
 
 @functools.partial(jax.jit, static_argnames="filter")
 def warp_with(image, H, mipmap, *, filter):
-    return jaxtex.warp_backward(
-        image, H, OUT, **filter_options(filter), mipmap=mipmap, border=BORDER
-    )
+    return jaxtex.warp_backward(image, H, OUT, **filter_options(filter), mipmap=mipmap, border=BORDER)
 
 
 @pytest.mark.parametrize("filter", MIP)

@@ -473,7 +473,7 @@ def test_affine_point_values_and_gradients_equal_the_independent_solve():
     np.testing.assert_allclose(jac[0], jac_ref, atol=1e-13)
     # The derivative a `where` to the affine formula would get wrong (it gives 0):
     # a13 = H[2, 0] = |Δx3 Δx2; Δy3 Δy2| / D, so ∂a13/∂x0 = Δy2 / D.
-    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = PARALLELOGRAM
+    _, (x1, y1), (x2, y2), (x3, y3) = PARALLELOGRAM
     d = (x1 - x2) * (y3 - y2) - (x3 - x2) * (y1 - y2)
     np.testing.assert_allclose(jac[0, 2, 0, 0, 0], (y3 - y2) / d, rtol=1e-14)
     assert abs(jac[0, 2, 0, 0, 0]) > 0.01

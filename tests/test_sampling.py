@@ -52,7 +52,7 @@ def _near_points():
     special = np.array(
         [[0, 0], [w - 1, h - 1], [-0.5, -0.5], [w - 0.5, h - 0.5], [-0.5001, 3], [w - 0.4999, 2],
          [-1, 3], [w, 2], [3.5, -1.5], [5.25, h], [-0.3, h - 0.7], [w - 0.2, -0.6], [2, 3], [7.5, 4.5],
-         [-w - 0.3, 2 * h + 0.6], [2 * w + 0.7, -h + 0.1]]  # fmt: skip
+         [-w - 0.3, 2 * h + 0.6], [2 * w + 0.7, -h + 0.1]]
     )
     rest = np.random.default_rng(1).uniform([-2 * w, -2 * h], [3 * w, 3 * h], size=(N - len(special), 2))
     return np.concatenate([special, rest])
@@ -308,7 +308,8 @@ def test_forward_mode_matches_finite_differences():
         at, along = tuple(primals[i] for i in live), tuple(tangents[i] for i in live)
         forward = jax.jvp(f_live, at, along)[1]
         numeric = (
-            f_live(*[p + step * t for p, t in zip(at, along)]) - f_live(*[p - step * t for p, t in zip(at, along)])
+            f_live(*[p + step * t for p, t in zip(at, along)])
+            - f_live(*[p - step * t for p, t in zip(at, along)])
         ) / (2 * step)
         assert np.all(np.isfinite(forward))
         np.testing.assert_allclose(forward, numeric, rtol=1e-5, atol=1e-7)

@@ -27,7 +27,9 @@ LIGHT = jaxtex.PointLight([3.0, -3.0, 4.0], [1.0, 1.0, 1.0])
 
 
 def scene(*, lights=(LIGHT,), environment=None, **material):
-    sphere = jaxtex.SceneObject(jaxtex.Sphere([0.0, 0.0, 0.0], 1.0), jaxtex.Material(texture=TEXTURE, **material))
+    sphere = jaxtex.SceneObject(
+        jaxtex.Sphere([0.0, 0.0, 0.0], 1.0), jaxtex.Material(texture=TEXTURE, **material)
+    )
     return jaxtex.Scene(CAMERA, (sphere,), lights, environment=environment, ambient=0.1)
 
 
@@ -58,7 +60,11 @@ def render(s):
 # effect name → (scene without it, scene with it, the primitive that is its own work)
 EFFECTS = {
     "bump map": (dict(), dict(bump=HEIGHT), "gather"),
-    "environment reflection": (dict(environment=ENVIRONMENT), dict(environment=ENVIRONMENT, reflectivity=0.5), "gather"),
+    "environment reflection": (
+        dict(environment=ENVIRONMENT),
+        dict(environment=ENVIRONMENT, reflectivity=0.5),
+        "gather",
+    ),
     "anti-aliasing (trilinear)": (dict(), dict(filter="trilinear"), "gather"),
     "specular light": (dict(), dict(specular=0.5), "pow"),
 }
@@ -107,8 +113,12 @@ def test_background_where_nothing_is_hit():
 
 
 def test_nearest_object_wins():
-    near = jaxtex.SceneObject(jaxtex.Sphere([0.0, -1.0, 0.0], 0.5), jaxtex.Material(colour=jnp.array([1.0, 0.0, 0.0])))
-    far = jaxtex.SceneObject(jaxtex.Sphere([0.0, 2.0, 0.0], 2.5), jaxtex.Material(colour=jnp.array([0.0, 1.0, 0.0])))
+    near = jaxtex.SceneObject(
+        jaxtex.Sphere([0.0, -1.0, 0.0], 0.5), jaxtex.Material(colour=jnp.array([1.0, 0.0, 0.0]))
+    )
+    far = jaxtex.SceneObject(
+        jaxtex.Sphere([0.0, 2.0, 0.0], 2.5), jaxtex.Material(colour=jnp.array([0.0, 1.0, 0.0]))
+    )
     for objects in [(near, far), (far, near)]:
         image = jax.jit(render)(jaxtex.Scene(CAMERA, objects))
         np.testing.assert_allclose(image[3, 4], [1.0, 0.0, 0.0])

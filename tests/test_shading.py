@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 from helpers import (
     assert_dtype,
-    assert_raises_wrong_shape,
     assert_eager_matches_jit,
+    assert_raises_wrong_shape,
     assert_vmap_matches_loop,
-    numerical_grad,
     frame,
+    numerical_grad,
 )
 from hypothesis import given
 from hypothesis import strategies as st
@@ -53,7 +53,7 @@ def angle(a, b):
 
 
 def reference_phong(normal, to_viewer, to_lights, intensity, ambient, k_a, k_d, k_s, shininess):
-    """I = k_a I_a + Σ_i I_i (k_d max(N·L_i, 0) + k_s [N·L_i > 0] max(V·R_i, 0)^n), R_i = 2 (N·L_i) N − L_i."""
+    """I = k_a I_a + Σ_i I_i (k_d max(N·L_i, 0) + k_s [N·L_i > 0] max(V·R_i, 0)^n), R_i = 2(N·L_i) N − L_i."""
     n, v = unit(np.asarray(normal)), unit(np.asarray(to_viewer))
     total = np.asarray(k_a) * np.asarray(ambient)
     for light, i_light in zip(unit(np.asarray(to_lights)), intensity):
@@ -199,7 +199,10 @@ def test_height_gradient_of_a_function_is_its_exact_gradient():
 
 
 def test_height_gradient_of_a_texture_converges_to_the_analytic_gradient():
-    """Central differences of the bilinear texture, one texel either side: error ≤ C·texel, and it falls at least linearly."""
+    """Central differences of the bilinear texture, one texel either side.
+
+    The error is ≤ C·texel, and it falls at least linearly.
+    """
     sizes = [(10, 14), (20, 28), (40, 56)]  # H ≠ W
     errors = []
     du, dv = periodic_height_gradient(POINTS_UV)
@@ -351,7 +354,10 @@ GRAD_BUMP = jax.jit(  # the displaced normal's own gradients are tested with dis
 
 
 def test_bump_normal_is_finite_with_finite_gradients_at_the_poles():
-    """At P_u = 0 the perturbation has no first-order form; the normal stays put, finite, with finite derivatives."""
+    """At P_u = 0 the perturbation has no first-order form: the normal stays, finite, with finite derivatives.
+
+    (P_u vanishes at the poles of a sphere.)
+    """
     uv = np.stack([np.linspace(0, 1, N), np.where(np.arange(N) % 2 == 0, 0.0, 1.0)], axis=-1)
     bumped, displaced = (np.asarray(x) for x in BUMP_AND_DISPLACED(SPHERE, 0.05, uv))
     assert np.all(np.isfinite(bumped)) and np.all(np.isfinite(displaced))
@@ -386,8 +392,8 @@ def test_gradients_match_finite_differences(which):
         x = np.concatenate([NORMAL, VIEWER, LIGHTS.ravel()])
 
         def f(x):
-            n, v, l = split(x, [3, 3, 12])
-            return jnp.sum(jaxtex.phong(n, v, l.reshape(4, 3), INTENSITY, **MATERIAL) * W3)
+            n, v, lights = split(x, [3, 3, 12])
+            return jnp.sum(jaxtex.phong(n, v, lights.reshape(4, 3), INTENSITY, **MATERIAL) * W3)
 
     elif which == "phong_material":
         x = np.concatenate([MATERIAL["k_d"], MATERIAL["k_s"], [MATERIAL["shininess"]], INTENSITY.ravel()])
@@ -487,21 +493,28 @@ def test_float32_in_float32_out():
     [
         (lambda: jaxtex.phong(NORMAL, VIEWER, LIGHTS[0], INTENSITY[0]), "to_lights", "(n, 3)", "(3,)"),
         (lambda: jaxtex.phong(NORMAL, VIEWER, LIGHTS, INTENSITY[:3]), "light_intensity", "(4, n)", "(3, 3)"),
-        (lambda: jaxtex.height_gradient(TEXTURE[..., 0], np.zeros(2)), "height_field", "(n, n, 1)",
-         "(10, 14)"),
+        (
+            lambda: jaxtex.height_gradient(TEXTURE[..., 0], np.zeros(2)),
+            "height_field",
+            "(n, n, 1)",
+            "(10, 14)",
+        ),
         (lambda: jaxtex.height_gradient(TEXTURE, np.zeros(3)), "uv", "(2,)", "(3,)"),
         (lambda: jaxtex.phong(np.ones(2), VIEWER, LIGHTS, INTENSITY), "normal", "(3,)", "(2,)"),
         (lambda: jaxtex.phong(NORMAL, np.ones(2), LIGHTS, INTENSITY), "to_viewer", "(3,)", "(2,)"),
         (lambda: jaxtex.bump_normal(np.ones(3), np.ones(3), np.ones(2), 0.1, 0.2), "p_v", "(3,)", "(2,)"),
-        (lambda: jaxtex.bump_normal(np.ones(3), np.ones(3), np.ones(3), np.ones(2), 0.2), "b_u", "()",
-         "(2,)"),  # fmt: skip
+        (
+            lambda: jaxtex.bump_normal(np.ones(3), np.ones(3), np.ones(3), np.ones(2), 0.2),
+            "b_u",
+            "()",
+            "(2,)",
+        ),
         (lambda: jaxtex.displace(np.ones(2), np.ones(3), 0.1), "point", "(3,)", "(2,)"),
         (lambda: jaxtex.displace(np.ones(3), np.ones(3), np.ones(3)), "distance", "()", "(3,)"),
     ],
 )
 def test_wrong_shapes_raise_naming_expected_and_actual(call, name, expected, actual):
     assert_raises_wrong_shape(call, name, expected, actual)
-
 
 
 # --- Deprecated aliases -----------------------------------------------------------------

@@ -471,9 +471,9 @@ def test_structural_mistakes_raise_at_trace_time():
         jaxtex.fit_camera_pose(np.zeros((5, 3)), pixels[:5], camera())
     with pytest.raises(ValueError, match=r"`init` must have shape \(3, 4\)"):
         jaxtex.fit_camera_pose(np.zeros((N, 3)), pixels, camera(), init=np.eye(3))
-    with pytest.raises(TypeError, match="must be a jaxtex.Cylinder"):
+    with pytest.raises(TypeError, match=r"must be a jaxtex\.Cylinder"):
         jaxtex.fit_cylinder(uv, pixels, camera(), init=sphere())
-    with pytest.raises(TypeError, match="must be a jaxtex.PinholeCamera"):
+    with pytest.raises(TypeError, match=r"must be a jaxtex\.PinholeCamera"):
         jaxtex.fit_sphere(uv, pixels, POSE, init=sphere())
     with pytest.raises(ValueError, match="supported: None, 'huber', 'cauchy'"):
         jaxtex.fit_sphere(uv, pixels, camera(), init=sphere(), robust="tukey")
@@ -498,7 +498,9 @@ def test_a_whole_fit_eagerly_equals_the_jitted_one():
     pixels = observe(truth, uv, noise=0.3, seed=40)
     init = perturbed_cylinder(41)
     weights = np.ones(len(uv))
-    eager = jaxtex.fit_cylinder(jnp.asarray(uv), jnp.asarray(pixels), camera(), init=init, weights=jnp.asarray(weights))
+    eager = jaxtex.fit_cylinder(
+        jnp.asarray(uv), jnp.asarray(pixels), camera(), init=init, weights=jnp.asarray(weights)
+    )
     jitted = fit_cyl(uv, pixels, init, weights)
     assert eager.result == jitted.result == RESULTS.successful
     # Rounding differs between the two programs: a stopping test may pass a step apart.

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import assert_dtype, assert_raises_wrong_shape, assert_eager_matches_jit, numerical_grad
+from helpers import assert_dtype, assert_eager_matches_jit, assert_raises_wrong_shape, numerical_grad
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -133,8 +133,8 @@ class jitted:
     """`jitted(surface).intersect(o, d)`: one method, through the one compiled `everything`."""
 
     INPUTS: ClassVar = {
-        "point": ("uv",), "normal": ("uv",), "tangents": ("uv",), "uv": ("point",), "height_above": ("point",),
-        "intersect": ("origin", "direction"),
+        "point": ("uv",), "normal": ("uv",), "tangents": ("uv",), "uv": ("point",),
+        "height_above": ("point",), "intersect": ("origin", "direction"),
     }  # fmt: skip
 
     def __init__(self, surface):

@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import assert_dtype, assert_raises_wrong_shape, assert_eager_matches_jit, numerical_grad, frame
+from helpers import assert_dtype, assert_eager_matches_jit, assert_raises_wrong_shape, frame, numerical_grad
 
 import jaxtex
 
@@ -126,7 +126,7 @@ def test_o_map_of_a_small_sphere_matches_the_hand_computation(kind, method):
     if kind == "sphere":
         assert np.all(hit), "every line from inside a closed surface meets it"
     else:  # the open cylinder lets steep lines out through its ends
-        assert N - 3 <= hit.sum(), hit
+        assert hit.sum() >= N - 3, hit
 
 
 def test_centroid_mapping_is_the_radial_projection_from_the_centroid():
@@ -155,7 +155,7 @@ def test_reflection_mapping_follows_the_mirror_ray():
     uv_reflect, hit = o_maps(CYLINDER, POINTS, NORMALS, OBJECT_CENTRE, -NORMALS, method="reflection")
     uv_normal, _ = o_maps(CYLINDER, POINTS, NORMALS, OBJECT_CENTRE, VIEWS, method="object_normal")
     hit = np.asarray(hit)
-    assert N - 2 <= hit.sum(), hit  # steep normals leave the open cylinder through its ends
+    assert hit.sum() >= N - 2, hit  # steep normals leave the open cylinder through its ends
     assert_uv_close(np.asarray(uv_reflect)[hit], np.asarray(uv_normal)[hit], atol=1e-12)
 
 

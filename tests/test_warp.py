@@ -93,7 +93,7 @@ def skimage_warp(image, H, out_shape, filter, wrap, cval=0.0):
         skimage.transform.warp(
             image[..., c], inverse_map, output_shape=out_shape, order=ORDER[filter],
             mode=SKIMAGE_MODE[wrap], cval=cval, preserve_range=True, clip=False,
-        )  # fmt: skip
+        )
         for c in range(image.shape[2])
     ]
     return np.stack(channels, axis=-1)

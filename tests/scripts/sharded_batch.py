@@ -10,7 +10,8 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+from jax.sharding import Mesh, NamedSharding
+from jax.sharding import PartitionSpec as P
 
 import jaxtex
 
@@ -32,7 +33,9 @@ def check(name, fn, *args, atol=1e-5):
 
 
 images = jnp.asarray(rng.random((8, 20, 28, 3)), jnp.float32)
-quads = jnp.asarray([[0, 0], [27, 0], [27, 19], [0, 19]], jnp.float32) + jnp.asarray(rng.normal(0, 1.5, (8, 4, 2)), jnp.float32)
+quads = jnp.asarray([[0, 0], [27, 0], [27, 19], [0, 19]], jnp.float32) + jnp.asarray(
+    rng.normal(0, 1.5, (8, 4, 2)), jnp.float32
+)
 square = jnp.asarray([[0, 0], [27, 0], [27, 19], [0, 19]], jnp.float32)
 Hs = jax.vmap(jaxtex.quad_to_quad, in_axes=(None, 0))(square, quads)
 
