@@ -1207,12 +1207,14 @@ SHORTHAND = {
 VOCABULARY_J = np.stack([uv_jacobian_of(rotation(30) @ np.diag([s, s / 4]) @ rotation(10)) for s in
                          (3.0, 5.0, 6.5, 9.0, 3.0, 5.0, 6.5, 9.0)])  # fmt: skip
 spec_sample = jax.jit(jaxtex.sample_mipmap)  # the spec is a pytree argument
+# The string shorthand under the caller's jit: the name and the counts static, lod_bias traced.
+name_sample = jax.jit(jaxtex.sample_mipmap, static_argnames=("filter", "max_anisotropy", "measure", "axes"))
 
 
 def test_a_spec_and_its_string_form_give_the_same_result():
     for name, spec in SPECS.items():
         by_spec = spec_sample(MIPMAP, UV, VOCABULARY_J, filter=spec)
-        by_name = jaxtex.sample_mipmap(MIPMAP, UV, VOCABULARY_J, filter=name, **SHORTHAND[name])
+        by_name = name_sample(MIPMAP, UV, VOCABULARY_J, filter=name, **SHORTHAND[name])
         np.testing.assert_allclose(by_spec, by_name, rtol=0, atol=1e-13, err_msg=name)
     H = jaxtex.invert_homography(jnp.asarray(SRC_FROM_DST))
     np.testing.assert_allclose(
@@ -1231,11 +1233,13 @@ def test_every_option_reaches_its_filter():
         assert differs(spec(), spec(lod_bias=0.6)), spec
         assert differs(spec(), spec(measure="pbrt")), spec
     assert differs(jaxtex.Trilinear(), jaxtex.Trilinear(measure="singular"))
+    # At max_anisotropy 4 and 2, so that the bias and axes cases share those two programs.
     for spec in (jaxtex.Anisotropic, jaxtex.EWA):
-        assert differs(spec(), spec(lod_bias=0.6)), spec
-        assert differs(spec(), spec(lod_bias=-0.6)), spec
+        assert differs(spec(max_anisotropy=4), spec(max_anisotropy=4, lod_bias=0.6)), spec
+        assert differs(spec(max_anisotropy=4), spec(max_anisotropy=4, lod_bias=-0.6)), spec
         assert differs(spec(max_anisotropy=4), spec(max_anisotropy=2)), spec
-    assert differs(jaxtex.Anisotropic(), jaxtex.Anisotropic(axes="singular"))
+    four = jaxtex.Anisotropic(max_anisotropy=4)
+    assert differs(four, jaxtex.Anisotropic(max_anisotropy=4, axes="singular"))
 
 
 def test_an_option_the_filter_cannot_use_is_refused_naming_both():
