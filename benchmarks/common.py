@@ -123,7 +123,8 @@ def machine_lines(info: dict[str, Any], load_at_end: tuple[float, ...] | None = 
     load = f"load average (1, 5, 15 min) at start {load_text(info['load_average'])}"
     if load_at_end is not None:
         load += f", at end {load_text(load_at_end)}"
-    busy = max(info["load_average"][0], *(load_at_end or (0,))) > 0.5 * (info["cores"] or 1)
+    # The load when the run starts is other jobs' (by its end, it is mostly the run's own).
+    busy = info["load_average"][0] > 0.5 * (info["cores"] or 1)
     load += (
         " — the machine was shared with other jobs, so absolute times are noisy; compare ratios"
         if busy
