@@ -59,7 +59,7 @@ def probe_count(p_max, p_min, max_anisotropy):
     """GL's N = min(⌈P_max/P_min⌉, max_anisotropy), 1 under magnification (P_max ≤ 1 texel).
 
     ⌈ratio⌉ of a ratio within rounding of an integer is that integer: an
-    isotropic footprint (ratio 1, the common case) used to come out as
+    isotropic footprint (ratio 1, the common case) would otherwise come out as
     1 + 1 ulp about half the time, i.e. two probes one level finer instead
     of trilinear (regression test: test_anisotropic_of_an_isotropic_footprint_is_trilinear).
     """

@@ -128,8 +128,6 @@ class HomographyFit(eqx.Module):
     result: optx.RESULTS
 
 
-
-
 # ------------------------------------------------------------ the fit's steps
 
 

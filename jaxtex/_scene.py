@@ -66,7 +66,7 @@ class Material(eqx.Module):
       options `max_anisotropy`, `lod_bias`, `measure`, `axes`, as in
       `jaxtex.sample_mipmap` (a MIP filter computes exact screen-space
       derivatives); the field holds the spec, whose `lod_bias` is traced.
-      `max_anisotropy` defaults to 16, as everywhere (it was 8 before).
+      `max_anisotropy` defaults to 16, as everywhere.
     - `bump`: height texture `(H, W, 1)` (central differences), or
       `bump_function` uv ↦ B (autodiff), scaled by `bump_scale`: Blinn bump mapping.
     - `displacement`: height texture `(H, W, 1)` or `displacement_function`,
