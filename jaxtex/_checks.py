@@ -11,6 +11,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._hints import hint
+
 
 def check_shape(name: str, x, expected: Sequence[int | None], *, leading: bool = False) -> None:
     """Raise `ValueError` unless `x.shape` matches `expected` (`None` = any size).
@@ -39,10 +41,20 @@ def as_shaped(name: str, x, expected: Sequence[int | None], *, leading: bool = F
 
 
 def check_option(name: str, value, supported: Collection) -> None:
-    """Raise `ValueError` naming the supported values when `value` is not one."""
+    """Raise `ValueError` naming the supported values when `value` is not one.
+
+    Where `value` is another library's word for the option (`wrap="constant"`,
+    `filter="linear"`, an OpenCV constant), the message says what it is in
+    jaxtex (`jaxtex._hints`).
+    """
     if value not in supported:
         choices = ", ".join(repr(s) for s in supported)
-        raise ValueError(f"Unknown {name}={value!r}; supported: {choices}.")
+        message = f"Unknown {name}={value!r}; supported: {choices}."
+        if isinstance(value, str) and value.lower() in supported:
+            message += f" (Names are lower case: {value.lower()!r}.)"
+        elif (foreign := hint(name, value)) is not None:
+            message += f" {foreign}."
+        raise ValueError(message)
 
 
 def float_dtype(*arrays) -> jnp.dtype:
