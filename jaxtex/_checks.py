@@ -30,7 +30,11 @@ def check_shape(name: str, x, expected: Sequence[int | None], *, leading: bool =
         if len(expected) == 1 and not leading:
             pretty += ","  # a 1-tuple reads (6,), as Python prints shapes
         want = f"(..., {pretty})" if leading else f"({pretty})"
-        raise ValueError(f"`{name}` must have shape {want}, got shape {shape}.")
+        message = f"`{name}` must have shape {want}, got shape {shape}."
+        if expected == (3, 3) and shape[-2:] == (2, 3):
+            # An affine matrix (OpenCV's warpAffine, scikit-image's AffineTransform rows).
+            message += " For a 2×3 affine matrix A, pass `jnp.vstack([A, jnp.array([0., 0., 1.])])`."
+        raise ValueError(message)
 
 
 def as_shaped(name: str, x, expected: Sequence[int | None], *, leading: bool = False) -> jax.Array:

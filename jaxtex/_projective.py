@@ -218,7 +218,9 @@ def apply_homography(
     map. Such points are *invalid*: their coordinates are still the projective
     ones (the mirror image for w < 0, zero for w = 0) and finite, with finite
     gradients, but they do not describe a point in front. Pass
-    `return_valid=True` to get the mask `w > 0` as a second output.
+    `return_valid=True` to get the mask of valid points as a second output:
+    w > 0 and both coordinates finite (a NaN or inf in `H` or a point, or an
+    overflow, makes the point invalid).
     """
     H = as_shaped("H", H, (3, 3))
     points = as_shaped("points", points, (2,), leading=True)
@@ -229,7 +231,9 @@ def apply_homography(
     y = H[1, 0] * u + H[1, 1] * v + H[1, 2]
     w = H[2, 0] * u + H[2, 1] * v + H[2, 2]
     out = jnp.stack([safe_divide(x, w), safe_divide(y, w)], axis=-1)
-    return (out, w > 0) if return_valid else out
+    if not return_valid:
+        return out
+    return out, (w > 0) & jnp.isfinite(out[..., 0]) & jnp.isfinite(out[..., 1])
 
 
 def orient_homography(

@@ -831,3 +831,21 @@ def test_validity_is_invariant_under_similarities_and_corner_order(q, shift, k, 
     assert bool(quad_is_valid(moved)) and bool(quad_is_valid(moved[::-1]))
     # Swapping two neighbouring corners makes a bow-tie.
     assert not bool(quad_is_valid(moved[[1, 0, 2, 3]]))
+
+
+def test_non_finite_homographies_and_points_map_to_invalid_points():
+    # A NaN anywhere in H or a point, or an inf, makes the point invalid (not valid with NaN coordinates).
+    points = jnp.asarray([[1.0, 2.0], [3.0, 4.0], [jnp.nan, 0.0], [jnp.inf, 1.0]])
+    for entry in [(0, 1), (1, 2), (2, 0)]:
+        H = jnp.eye(3).at[entry].set(jnp.nan)
+        _, valid = apply_homography(H, points, return_valid=True)
+        assert not np.any(np.asarray(valid)), entry
+    _, valid = apply_homography(jnp.eye(3), points, return_valid=True)
+    np.testing.assert_array_equal(np.asarray(valid), [True, True, False, False])
+
+
+def test_an_affine_2x3_matrix_is_refused_with_how_to_make_it_3x3():
+    with pytest.raises(ValueError, match=r"must have shape \(3, 3\), got shape \(2, 3\)\. For a 2×3 affine"):
+        jaxtex.apply_homography(np.eye(3)[:2], np.zeros(2))
+    with pytest.raises(ValueError, match=r"jnp\.vstack"):
+        jaxtex.warp_backward(np.ones((4, 4, 1)), np.eye(3)[:2], (4, 4))
