@@ -76,6 +76,12 @@ def _oriented_adjugate(H):
     return _scaled(tuple(zip(*cof)), sign)
 
 
+# Below this many ulps of ‖H‖, H[2, 2] counts as 0 in `normalize_homography`.
+# Genuine homographies stay far above it: a translation t gives |H[2, 2]| / ‖H‖
+# ≈ 1/t, 2e-6 at t = 5·10⁵ px, the float32 floor (16 ε ≈ 1.9e-6).
+H22_RELATIVE_FLOOR = 16
+
+
 def _normalized(H):
     """`normalize_homography` of a matrix given as rows of scalars.
 
@@ -86,8 +92,12 @@ def _normalized(H):
     """
     m = _flat(H)
     s = jnp.abs(m[8])
-    front = s > 0
-    scale = jnp.where(front, s, safe_sqrt(jnp.sum(m * m)))
+    norm = safe_sqrt(jnp.sum(m * m))
+    # H[2, 2] within rounding of 0 relative to H is 0: dividing by it would
+    # blow the entries up to 1/ε (a DLT whose true H[2, 2] is 0 returned
+    # entries of 1e15), so those matrices take the unit norm.
+    front = s > H22_RELATIVE_FLOOR * jnp.finfo(m.dtype).eps * norm
+    scale = jnp.where(front, s, norm)
     out = m * safe_divide(jnp.ones_like(scale), scale)
     # H[2, 2] / |H[2, 2]| is ±1 exactly, but the reciprocal may be an ulp off:
     # set the entry (its derivative is 0 either way).
@@ -97,8 +107,10 @@ def _normalized(H):
 def normalize_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
     """Scale H by a positive factor so that `H[2, 2] = ±1`, keeping its orientation.
 
-    Where `H[2, 2] = 0` (the source origin maps to infinity) H is scaled to unit
-    Frobenius norm instead; a zero matrix stays zero.
+    Where `H[2, 2] = 0` (the source origin maps to infinity), or is within
+    rounding of 0 — |H[2, 2]| ≤ 16 ε ‖H‖_F, ε of the dtype — H is scaled to
+    unit Frobenius norm instead, its orientation kept, so the result stays
+    bounded whatever H[2, 2] is; a zero matrix stays zero.
     """
     H = as_shaped("H", H, (3, 3))
     return _normalized(_rows(H.astype(float_dtype(H))))

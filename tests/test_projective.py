@@ -849,3 +849,25 @@ def test_an_affine_2x3_matrix_is_refused_with_how_to_make_it_3x3():
         jaxtex.apply_homography(np.eye(3)[:2], np.zeros(2))
     with pytest.raises(ValueError, match=r"jnp\.vstack"):
         jaxtex.warp_backward(np.ones((4, 4, 1)), np.eye(3)[:2], (4, 4))
+
+
+def test_normalization_stays_bounded_where_h22_is_within_rounding_of_zero():
+    # The true H maps the source origin to infinity (H[2, 2] = 0); its DLT
+    # estimate has a rounding-level H[2, 2], which must not be divided by.
+    true = np.array([[1.0, 0.2, 5.0], [0.1, 1.1, -3.0], [0.01, 0.02, 0.0]])
+    src = np.array([[10.0, 20.0], [40.0, 15.0], [35.0, 50.0], [5.0, 45.0], [25.0, 30.0], [18.0, 8.0]])
+    dst = np.asarray(jaxtex.apply_homography(true, src))
+    for dtype in (jnp.float32, jnp.float64):
+        H = np.asarray(jaxtex.homography_from_points(jnp.asarray(src, dtype), jnp.asarray(dst, dtype)))
+        assert np.abs(H).max() <= 1 + 1e-6, (dtype, H)
+        mapped = np.asarray(jaxtex.apply_homography(H.astype(np.float64), src))
+        np.testing.assert_allclose(mapped, dst, rtol=1e-3 if dtype == jnp.float32 else 1e-9)
+    # Orientation kept: the unit-norm matrix has the sign of the input.
+    tiny = jnp.asarray(true).at[2, 2].set(1e-18)
+    for H in (tiny, -tiny):
+        out = np.asarray(jaxtex.normalize_homography(H))
+        np.testing.assert_allclose(np.linalg.norm(out), 1.0, rtol=1e-12)
+        assert np.sign(out[0, 0]) == np.sign(float(H[0, 0]))
+    # Genuine homographies with large translations keep H[2, 2] = 1.
+    shift = jnp.asarray([[1.0, 0.0, 1e5], [0.0, 1.0, -1e5], [0.0, 0.0, 1.0]], jnp.float32)
+    np.testing.assert_array_equal(np.asarray(jaxtex.normalize_homography(shift)), np.asarray(shift))
