@@ -121,9 +121,27 @@ def _check_quad(name, quad):
     return quad.astype(float_dtype(quad))
 
 
+def _three_collinear(corners):
+    """Whether some three of the four corners (scalars `(x, y)` each) are collinear, to rounding.
+
+    The four triples are the four turns (c_k, c_{k+1}, c_{k+2}); a turn is
+    straight where |cross| ≤ `QUAD_RTOL_IN_EPS` ε |e_k| |e_{k+1}| (the sine
+    of its angle, as in `quad_is_valid`), compared squared (no square root).
+    """
+    x0 = corners[0][0]
+    rtol = QUAD_RTOL_IN_EPS * jnp.finfo(x0.dtype).eps
+    edges = [(b[0] - a[0], b[1] - a[1]) for a, b in zip(corners, corners[1:] + corners[:1])]
+    straight = []
+    for (ax, ay), (bx, by) in zip(edges, edges[1:] + edges[:1]):
+        cross = ax * by - ay * bx
+        straight.append(cross * cross <= rtol * rtol * (ax * ax + ay * ay) * (bx * bx + by * by))
+    return straight[0] | straight[1] | straight[2] | straight[3]
+
+
 def _heckbert(quad):
-    """Rows of `square_to_quad(quad)` (see there); the zero matrix where D = 0."""
-    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = _rows_of_quad(quad)
+    """Rows of `square_to_quad(quad)` (see there); the zero matrix where three corners are collinear."""
+    corners = _rows_of_quad(quad)
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = corners
     dx1, dy1 = x1 - x2, y1 - y2
     dx2, dy2 = x3 - x2, y3 - y2
     dx3, dy3 = x0 - x1 + x2 - x3, y0 - y1 + y2 - y3
@@ -138,7 +156,11 @@ def _heckbert(quad):
     )
     # ... and the one transpose to the column-vector convention.
     H = tuple(zip(*M))
-    return _scaled(H, jnp.where(den != 0, 1, 0).astype(x0.dtype))
+    # D = 0 is corners 1, 2, 3 collinear; any other three collinear corners
+    # give a finite but rank-deficient M, which would map a corner to a
+    # point (and a warp would smear it): neither is a homography.
+    degenerate = (den == 0) | _three_collinear(corners)
+    return _scaled(H, jnp.where(degenerate, 0, 1).astype(x0.dtype))
 
 
 def _rows_of_quad(quad):
@@ -165,9 +187,10 @@ def square_to_quad(quad: Float[ArrayLike, "4 2"]) -> Float[Array, "3 3"]:
     **Arguments:**
     - `quad`: corners `(4, 2)`, images of the square's (0,0), (1,0), (1,1), (0,1).
 
-    **Returns:** H with `H[2, 2] = 1`. The singular point D = 0 (three corners
-    collinear, repeated corners) has no homography: there the zero matrix is
-    returned, which every function of jaxtex treats as mapping nothing
+    **Returns:** H with `H[2, 2] = 1`. A quad with any three corners collinear
+    (to the rounding tolerance of `quad_is_valid`: the sine of a turn within
+    64 ε), repeated corners among them, has no homography: there the zero
+    matrix is returned, which every function of jaxtex treats as mapping nothing
     (w = 0, so points are invalid and warps give their border value), with
     zero gradients. `quad_is_valid` tells these and the other bad quads apart.
     """

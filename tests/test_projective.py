@@ -871,3 +871,28 @@ def test_normalization_stays_bounded_where_h22_is_within_rounding_of_zero():
     # Genuine homographies with large translations keep H[2, 2] = 1.
     shift = jnp.asarray([[1.0, 0.0, 1e5], [0.0, 1.0, -1e5], [0.0, 0.0, 1.0]], jnp.float32)
     np.testing.assert_array_equal(np.asarray(jaxtex.normalize_homography(shift)), np.asarray(shift))
+
+
+@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
+def test_any_three_collinear_corners_give_the_zero_matrix(dtype):
+    # Not only corners 1, 2, 3 (Heckbert's D = 0): any three collinear corners
+    # leave no homography, and a rank-2 matrix would map a corner to a point.
+    square = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]])
+    for k in range(4):
+        quad = square.copy()
+        quad[k] = (quad[(k - 1) % 4] + quad[(k + 1) % 4]) / 2  # corner k on the line of its neighbours
+        quad = jnp.asarray(quad, dtype)
+        for H in (jaxtex.square_to_quad(quad), jaxtex.quad_to_square(quad),
+                  jaxtex.quad_to_quad(quad, jnp.asarray(square, dtype)),
+                  jaxtex.quad_to_quad(jnp.asarray(square, dtype), quad)):  # fmt: skip
+            np.testing.assert_array_equal(np.abs(np.asarray(H)), 0, err_msg=f"corner {k}")
+        assert not bool(jaxtex.quad_is_valid(quad))
+    # The case: corners 0, 1, 3 on the line x + y = 16; its warp covers nothing.
+    corners = jnp.asarray([[0.0, 0.0], [15.0, 0.0], [15.0, 15.0], [0.0, 15.0]], dtype)
+    H = jaxtex.quad_to_quad(corners, jnp.asarray([[8.0, 8.0], [15.0, 1.0], [15.0, 15.0], [1.0, 15.0]], dtype))
+    np.testing.assert_array_equal(np.abs(np.asarray(H)), 0)
+    _, mask = jaxtex.warp_backward(jnp.ones((16, 16, 1), dtype), H, (16, 16), return_mask=True)
+    assert float(jnp.max(mask)) == 0
+    # Nearly collinear beyond rounding is a (thin) homography still.
+    thin = jnp.asarray([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [2.0, 1.5 + 1e-2]], dtype)
+    assert np.abs(np.asarray(jaxtex.square_to_quad(thin))).max() > 0
