@@ -9,6 +9,7 @@ integer index into range; adding a filter or a mode is adding an entry.
 
 import functools
 import itertools
+import warnings
 from collections.abc import Callable
 
 import jax
@@ -156,15 +157,50 @@ def _weighted_jvp(primals, tangents):
     return weighted(weight, values), tangent
 
 
+# Channel counts of the image formats (grey, RGB, RGBA): a first axis of
+# one of these sizes is a channels-first layout's channel axis.
+IMAGE_CHANNELS = (1, 3, 4)
+
+
+def looks_channels_first(shape: tuple[int, ...]) -> bool:
+    """Whether an `(H, W, C)` shape looks like a channels-first `(C, H, W)` one.
+
+    The rule: the first axis is 1, 3 or 4 (a channel count), the last is more
+    than any image format has (over 4), and last ≥ middle > first —
+    `(3, 64, 64)`, `(3, 64, 96)`. It cannot be certain (a `(4, 64, 64)`
+    texture of 64 channels is legal), so it only warns; it stays silent on
+    e.g. `(4, 256, 16)` and on the tiny coarse levels of a pyramid (`(1, 1, 2)`).
+    """
+    first, middle, last = shape
+    return first in IMAGE_CHANNELS and last > max(IMAGE_CHANNELS) and last >= middle > first
+
+
 def check_image(name: str, image) -> Array:
-    """An `(H, W, C)` floating-point image, or a trace-time error saying what came instead."""
+    """An `(H, W, C)` floating-point image, or a trace-time error saying what came instead.
+
+    Empty images are refused; a shape that looks channels-first
+    (`looks_channels_first`) gets a warning with the fix.
+    """
     image = jnp.asarray(image)
     if image.ndim != 3:
         hint = " (for a single-channel image use `image[..., None]`)" if image.ndim == 2 else ""
         raise ValueError(
             f"`{name}` must have shape (height, width, channels), got shape {image.shape}{hint}."
         )
-    float_dtype(image)
+    if 0 in image.shape:
+        raise ValueError(
+            f"`{name}` is empty: shape {image.shape}; an image needs at least one row, column and channel."
+        )
+    if looks_channels_first(image.shape):
+        warnings.warn(
+            f"`{name}` has shape {image.shape}, which looks channels-first (C, H, W); jaxtex images are "
+            f"channels-last (H, W, C): convert with `jnp.moveaxis({name}, 0, -1)`.",
+            stacklevel=3,
+        )
+    try:
+        float_dtype(image)
+    except TypeError as error:
+        raise TypeError(f"`{name}`: {error}") from None
     return image
 
 

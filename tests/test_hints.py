@@ -3,6 +3,7 @@
 The refusals are trace-time checks, so these tests compile nothing.
 """
 
+import jax
 import jax.numpy as jnp
 import pytest
 
@@ -70,3 +71,37 @@ def test_valid_names_and_other_mistakes_get_no_hint():
     # A mistake that is nobody's word: only the supported values.
     assert wrap_refusal("sideways").endswith("supported: 'clamp', 'border', 'repeat', 'mirror'.")
     assert filter_refusal(True).endswith("'anisotropic', 'ewa'.")  # a bool is not OpenCV's 1
+
+
+# --- images: empty, channels-first, integer -------------------------------------------------------
+
+
+def test_an_empty_image_is_refused_naming_it():
+    for shape in [(0, 0, 3), (0, 10, 3), (4, 5, 0)]:
+        for call in (
+            lambda image: jaxtex.warp_backward(image, jnp.eye(3), (4, 4)),
+            lambda image: jaxtex.warp_backward(image, jnp.eye(3), (4, 4), filter="trilinear"),
+            lambda image: jaxtex.build_mipmap(image),
+            lambda image: jaxtex.sample(image, jnp.zeros(2)),
+        ):
+            with pytest.raises(ValueError, match=r"is empty: shape \(") as info:
+                call(jnp.zeros(shape))
+            assert "`image`" in str(info.value) or "`texture`" in str(info.value), str(info.value)
+
+
+def test_a_channels_first_image_gets_a_warning_with_the_fix():
+    import warnings
+
+    for shape in [(3, 8, 8), (3, 8, 12), (1, 6, 9), (4, 5, 5)]:
+        with pytest.warns(UserWarning, match=r"looks channels-first.*jnp\.moveaxis\(image, 0, -1\)"):
+            jax.eval_shape(lambda image: jaxtex.warp_backward(image, jnp.eye(3), (4, 4)), jnp.zeros(shape))
+    # Channels-last shapes, and the ambiguous (4, 256, 16) texture, stay silent.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for shape in [(8, 8, 3), (3, 8, 1), (4, 256, 16), (3, 3, 3), (64, 64, 4), (1, 1, 2), (1, 2, 2)]:
+            jax.eval_shape(lambda image: jaxtex.warp_backward(image, jnp.eye(3), (4, 4)), jnp.zeros(shape))
+
+
+def test_an_integer_image_is_refused_naming_it():
+    with pytest.raises(TypeError, match=r"^`image`: expected floating-point arrays, got dtype uint8"):
+        jaxtex.warp_backward(jnp.zeros((4, 4, 3), jnp.uint8), jnp.eye(3), (4, 4))
