@@ -37,6 +37,7 @@ from ._filters import Trilinear as Trilinear
 from ._filters import sample_mipmap as sample_mipmap
 from ._fit import HomographyFit as HomographyFit
 from ._fit import fit_homography as fit_homography
+from ._fit_result import FitResult as FitResult
 from ._footprint import mip_level as mip_level
 from ._footprint import uv_jacobian as uv_jacobian
 from ._mipmap import MipMap as MipMap

@@ -9,8 +9,8 @@ polish, report.
 **The end of a fit.** After optimistix's solver, one truncated Gauss–Newton
 step (`polish`) finishes directions that Levenberg–Marquardt's damping left
 unconverged, and the singular values of the Jacobian there say whether the
-data determine H at all; an undetermined fit returns `RESULTS.singular` and
-the zero matrix, never a plausible-looking H.
+data determine H at all; an undetermined fit returns `FitResult.singular`
+and the zero matrix, never a plausible-looking H.
 """
 
 from typing import NamedTuple
@@ -19,15 +19,19 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import optimistix as optx
-from jaxtyping import Array, ArrayLike, Float, Int, PRNGKeyArray
+from jaxtyping import Array, ArrayLike, Bool, Float, Int, PRNGKeyArray
 
 from ._checks import check_option, check_positive_int, check_shape, float_dtype
+from ._fit_result import FitResult, summary
 from ._homography_chart import HomographyChart
 from ._least_squares import (
+    INLIER_THRESHOLD_IN_SCALES,
     OPTIONS_DOC,
     check_fit_options,
     default_rcond,
     fill_docstring,
+    inlier_statistics,
+    jit_doc,
     polish,
     prepare_solver,
     report,
@@ -47,12 +51,6 @@ from ._projective import (
 )
 
 LOSSES = ("transfer", "symmetric")
-
-# The MSAC threshold of the robust start, in units of `scale`: τ = 3c. With c
-# about twice the inlier noise σ, τ ≈ 6σ lies well beyond the 95 % bound of an
-# inlier's error (√5.99 σ ≈ 2.45σ for 2-D Gaussian noise, Hartley & Zisserman
-# §4.7.1), so inliers are scored by their error and outliers by τ² alone.
-INLIER_THRESHOLD_IN_SCALES = 3.0
 
 
 # ------------------------------------------------------------ point residuals
@@ -113,19 +111,37 @@ class HomographyFit(eqx.Module):
     - `H`: `(3, 3)` homography `dst_from_src`, oriented (the source points in
       front) and normalized to `H[2, 2] = ±1`; the zero matrix (which maps
       nothing) where no homography was determined (see `result`).
-    - `rms_error`: weighted RMS geometric error of the fit in dst pixels,
-      √(Σ wᵢ eᵢ² / Σ wᵢ) over all points (outliers included, no robust ρ),
+    - `rms_error`: weighted RMS geometric error of the fit in dst pixels over
+      **all** points, √(Σ wᵢ eᵢ² / Σ wᵢ) (outliers included, no robust ρ),
       eᵢ the transfer error (`loss="transfer"`) or √((e_fwd² + e_bwd²)/2)
       (`loss="symmetric"`); `inf` for non-finite input or zero total weight.
+    - `inliers`: `(N,)` boolean mask, wᵢ > 0 and eᵢ ≤ τ = 3·`scale` (the
+      robust start's threshold; 3 px at the default `scale=1`, robust loss
+      or not); all `False` where nothing was fitted.
+    - `num_inliers`: how many; `inlier_rms_error`: the RMS of eᵢ over the
+      inliers only (inf if none) — on data with outliers the error of the
+      model, where `rms_error` also counts the outliers.
     - `num_steps`: solver steps taken.
-    - `result`: an `optimistix.RESULTS` item; `RESULTS.successful` when the fit
-      converged to a well-determined homography.
+    - `result`: a `jaxtex.FitResult`; `fit.result == jaxtex.FitResult.successful`
+      when the fit converged to a well-determined homography.
+
+    Printed, a fit is one line: `HomographyFit(successful, 12 steps, rms 0.41 px,
+    14/20 inliers (rms 0.38 px))` (a batch or a traced fit: its result's shape).
     """
 
     H: Float[Array, "3 3"]
     rms_error: Float[Array, ""]
     num_steps: Int[Array, ""]
-    result: optx.RESULTS
+    result: FitResult
+    inliers: Bool[Array, " n"]
+    num_inliers: Int[Array, ""]
+    inlier_rms_error: Float[Array, ""]
+
+    def __repr__(self):
+        return summary(
+            "HomographyFit", self.result, self.num_steps, "px", self.rms_error, self.inliers,
+            self.inlier_rms_error,
+        )  # fmt: skip
 
 
 # ------------------------------------------------------------ the fit's steps
@@ -240,11 +256,15 @@ def _residuals(chart: HomographyChart, frame: _Normalized, weights, *, loss, rob
     return residuals
 
 
-def _rms_error(G, frame: _Normalized, data: _Correspondences, loss) -> Array:
-    """The weighted RMS error in dst pixels (the normalized errors over s_dst); inf for bad input."""
+def _pixel_errors(G, frame: _Normalized, loss) -> Array:
+    """Per-point squared errors eᵢ² in dst pixels² (the normalized errors over s_dst; symmetric: the mean)."""
     r = _point_residuals(G, frame.p, frame.q, loss, frame.ratio) / frame.s_dst
-    per_point = jnp.sum(r * r, axis=1) / (r.shape[1] // 2)
-    rms = safe_sqrt(safe_divide(jnp.sum(data.weights * per_point), jnp.sum(data.weights)))
+    return jnp.sum(r * r, axis=1) / (r.shape[1] // 2)
+
+
+def _rms_error(e2, data: _Correspondences) -> Array:
+    """The weighted RMS error in dst pixels; inf for bad input."""
+    rms = safe_sqrt(safe_divide(jnp.sum(data.weights * e2), jnp.sum(data.weights)))
     has_weight = jnp.sum(data.weights) > 0
     return jnp.where(data.finite & has_weight, rms, jnp.inf)
 
@@ -259,10 +279,9 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
     | undetermined: < 4 points in general position (collinear, | `singular`                    | zeros     |
     | nearly collinear, repeated), zero total weight           |                               |           |
 
-    (optimistix's message for `singular` speaks of a linear solver; here it
-    means "the data do not determine H".) "Undetermined" is measured where it
-    matters, on the fit itself: the
-    Jacobian J (in the normalized chart, robust weights applied) at the
+    `result` is a `jaxtex.FitResult` (compare `fit.result ==
+    jaxtex.FitResult.successful`; `fit.result.message` explains). "Undetermined"
+    is measured where it matters, on the fit itself: the Jacobian J (in the normalized chart, robust weights applied) at the
     solution has σ_min(J) ≤ `rcond` · σ_max(J) — the data cannot pin down
     some direction of H. `rcond` defaults to √ε (3e-4 in float32, 1.5e-8 in
     float64): beyond it half the digits of H are noise. So a configuration
@@ -284,7 +303,12 @@ def _messages(max_steps) -> dict[str, str]:
     )
 
 
-@fill_docstring(outcomes=_OUTCOMES_DOC, options=OPTIONS_DOC)
+_JIT_DOC = jit_doc(
+    "fit_homography", 'robust="cauchy"', ("loss", "robust", "max_steps", "num_hypotheses", "throw")
+)
+
+
+@fill_docstring(outcomes=_OUTCOMES_DOC, options=OPTIONS_DOC, jit=_JIT_DOC)
 def fit_homography(
     src: Float[ArrayLike, "n 2"],
     dst: Float[ArrayLike, "n 2"],
@@ -328,7 +352,10 @@ def fit_homography(
     {options}
     - `num_hypotheses`, `key`: the robust start's sample count and PRNG key (default `jax.random.key(0)`).
 
-    **Returns:** a `jaxtex.HomographyFit(H, rms_error, num_steps, result)`.
+    {jit}
+
+    **Returns:** a `jaxtex.HomographyFit(H, rms_error, num_steps, result, inliers, num_inliers,
+    inlier_rms_error)`, printed as one line.
     """
     data = _Correspondences.checked(src, dst, weights, init).masked()
     check_option("loss", loss, LOSSES)
@@ -340,7 +367,8 @@ def fit_homography(
     solution = solve(residuals, prepare_solver(solver, data.dtype), 8, max_steps=max_steps, dtype=data.dtype)
     delta, degenerate = polish(residuals, solution.value, default_rcond(data.dtype, rcond))
     H = chart.homography(delta)
-    rms = _rms_error(chart.normalized(delta), frame, data, loss)
+    e2 = _pixel_errors(chart.normalized(delta), frame, loss)
     result = result_code(jnp.all(jnp.isfinite(H)), solution.result, degenerate, data.finite)
     H = report(H, result, data.finite, degenerate, throw=throw, **_messages(max_steps))
-    return HomographyFit(H, rms, solution.stats["num_steps"], result)
+    inliers = inlier_statistics(e2, data.weights, scale, result)
+    return HomographyFit(H, _rms_error(e2, data), solution.stats["num_steps"], result, *inliers)

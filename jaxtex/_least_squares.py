@@ -11,8 +11,9 @@ re-exported by `jaxtex`):
 3. `solve`: `optimistix.least_squares` with the solver of `prepare_solver`;
 4. `polish`: one truncated Gauss–Newton step, and whether the data determine
    the fit at all;
-5. `result_code` and `report`: the outcome, zeros where nothing was
-   determined, and with `throw=True` the error of each failure.
+5. `result_code` and `report`: the outcome (a `jaxtex.FitResult`), zeros
+   where nothing was determined, and with `throw=True` the error of each
+   failure; `inlier_statistics`: the inlier mask, count and RMS.
 
 The solver fix `StopWhenStalled` reads optimistix's Gauss–Newton state
 (`y_eval`, `num_steps_since_acceptance`), which optimistix does not document:
@@ -25,16 +26,24 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import optimistix as optx
+from jaxtyping import Array
 
 from ._checks import check_option, check_positive_int
-from ._numerics import safe_divide
-
-RESULTS = optx.RESULTS
+from ._fit_result import FitResult
+from ._numerics import safe_divide, safe_sqrt
 
 # Below t = s/c² = 10⁻³ the Cauchy factor log(1 + t)/t is its Taylor series
 # 1 − t/2 + t²/3, whose truncation error t³/4 < 3·10⁻¹⁰ is below float32's ε
 # and whose value has no 0/0 at t = 0.
 CAUCHY_SERIES_BELOW = 1e-3
+
+# The inlier threshold, in units of `scale`: τ = 3c, both the MSAC threshold
+# of `fit_homography`'s robust start and the bound of every fit's `inliers`.
+# With c about twice the inlier noise σ, τ ≈ 6σ lies well beyond the 95 %
+# bound of an inlier's error (√5.99 σ ≈ 2.45σ for 2-D Gaussian noise,
+# Hartley & Zisserman §4.7.1), so inliers are scored by their error and
+# outliers by τ² alone.
+INLIER_THRESHOLD_IN_SCALES = 3.0
 
 
 # ------------------------------------------------------------ solver set-up
@@ -217,11 +226,19 @@ def polish(residuals, delta, rcond, floor=0.0):
     return jnp.where(better & jnp.all(jnp.isfinite(polished)), polished, delta), degenerate
 
 
-def result_code(value_finite, solver_result, degenerate, finite):
-    """The fit's code: bad input first, then an undetermined fit, a non-finite value, else the solver's."""
-    result = RESULTS.where(value_finite, solver_result, RESULTS.nonfinite)
-    result = RESULTS.where(degenerate, RESULTS.singular, result)
-    return RESULTS.where(finite, result, RESULTS.nonfinite_input)
+def result_code(value_finite, solver_result, degenerate, finite) -> FitResult:
+    """The fit's `FitResult`: bad input first, then an undetermined fit, a non-finite value, else the solver's.
+
+    The one place where optimistix's results become jaxtex's.
+    """
+    result = FitResult.where(value_finite, FitResult.from_optimistix(solver_result), FitResult.nonfinite)
+    result = FitResult.where(degenerate, FitResult.singular, result)
+    return FitResult.where(finite, result, FitResult.nonfinite_input)
+
+
+def nothing_fitted(result: FitResult) -> Array:
+    """Whether the data gave no fit at all (`singular` or `nonfinite_input`): its value is zeros."""
+    return (result == FitResult.singular) | (result == FitResult.nonfinite_input)
 
 
 def report(fitted, result, finite, degenerate, *, throw, nonfinite, undetermined, not_converged, failed):
@@ -232,14 +249,29 @@ def report(fitted, result, finite, degenerate, *, throw, nonfinite, undetermined
     keyword messages are those of `eqx.error_if` for non-finite input, an
     undetermined fit, `max_steps` reached and any other solver failure.
     """
-    nothing = (result == RESULTS.singular) | (result == RESULTS.nonfinite_input)
+    nothing = nothing_fitted(result)
     fitted = jax.tree_util.tree_map(lambda x: jnp.where(nothing, jnp.zeros_like(x), x), fitted)
     if throw:
         fitted = eqx.error_if(fitted, ~finite, nonfinite)
         fitted = eqx.error_if(fitted, finite & degenerate, undetermined)
-        fitted = eqx.error_if(fitted, result == RESULTS.nonlinear_max_steps_reached, not_converged)
-        fitted = eqx.error_if(fitted, result != RESULTS.successful, failed)
+        fitted = eqx.error_if(fitted, result == FitResult.nonlinear_max_steps_reached, not_converged)
+        fitted = eqx.error_if(fitted, result != FitResult.successful, failed)
     return fitted
+
+
+def inlier_statistics(e2, weights, scale, result: FitResult):
+    """`(inliers, num_inliers, inlier_rms_error)` from per-point squared pixel errors `e2`.
+
+    Inlier: wᵢ > 0 and eᵢ ≤ τ = `INLIER_THRESHOLD_IN_SCALES`·`scale` (3 px
+    at the default scale 1, with or without a robust loss); none where
+    nothing was fitted. The RMS is √(Σ wᵢ eᵢ² / Σ wᵢ) over the inliers, inf
+    when there are none.
+    """
+    tau = INLIER_THRESHOLD_IN_SCALES * jnp.asarray(scale, e2.dtype)
+    inliers = (e2 <= tau * tau) & (weights > 0) & ~nothing_fitted(result)
+    w = jnp.where(inliers, weights, 0.0)
+    rms = safe_sqrt(safe_divide(jnp.sum(w * e2), jnp.sum(w), fallback=jnp.inf))
+    return inliers, jnp.sum(inliers, dtype=jnp.int32), rms
 
 
 # ------------------------------------------------------ shared documentation
@@ -253,6 +285,21 @@ OPTIONS_DOC = """- `weights`: `(N,)` non-negative weights (0 drops a point); def
     - `max_steps`: solver step limit.
     - `rcond`: the degeneracy threshold on σ_min/σ_max of the Jacobian (default √ε).
     - `throw`: raise (via `eqx.error_if`, under jit too) instead of returning a failure code."""
+
+JIT_DOC = """**Under your own `jax.jit`**, the string, int and bool options are static
+    (they choose the program); numbers such as `scale` may be traced:
+
+        fit = jax.jit(functools.partial(jaxtex.{name}, {example}))
+        fit = jax.jit(jaxtex.{name}, static_argnames=({static}))
+        fit(...)                                    # the options by keyword, as usual
+
+    Pass a `solver` through `functools.partial` too."""
+
+
+def jit_doc(name: str, example: str, static: tuple[str, ...]) -> str:
+    """The `{jit}` fragment of a fit's docstring: how to jit `name` with its static options."""
+    names = ", ".join(f'"{s}"' for s in static) + ("," if len(static) == 1 else "")
+    return JIT_DOC.format(name=name, example=example, static=names)
 
 
 def fill_docstring(**fragments):
