@@ -71,9 +71,7 @@ def main() -> None:
     corner = np.abs(
         np.asarray(jaxtex.apply_homography(fit.H, jnp.asarray(moved, jnp.float32))) - corners
     ).max()
-    print(
-        f"result: {optx.RESULTS[fit.result] or 'successful'}; steps per level (finest first): {fit.num_steps}"
-    )
+    print(f"{fit}; steps per level (finest first): {fit.num_steps}")
     print(f"photometric RMS: before {before:.4f}, after {after:.4f} (the image's noise alone: 0.0100)")
     print(
         f"corner error against the true homography: {corner:.3f} px "

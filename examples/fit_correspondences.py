@@ -64,10 +64,11 @@ def main() -> None:
 
     src = jnp.array([s for s, _ in CLICKS], jnp.float32)
     dst = jnp.array([d for _, d in CLICKS], jnp.float32)
+    robust = jaxtex.fit_homography(src, dst, robust="cauchy", scale=1.5)
     fits = {
         "normalized DLT": jaxtex.homography_from_points(src, dst),
         "fit_homography": jaxtex.fit_homography(src, dst).H,
-        'fit_homography(robust="cauchy")': jaxtex.fit_homography(src, dst, robust="cauchy", scale=1.5).H,
+        'fit_homography(robust="cauchy")': robust.H,
     }
     truth_corners = jaxtex.apply_homography(truth, corners)
     good = np.arange(len(CLICKS)) != MISCLICK
@@ -78,6 +79,8 @@ def main() -> None:
         print(
             f"{name:34s} {np.sqrt(np.mean(e**2)):20.2f} {np.sqrt(np.mean(e[good] ** 2)):21.2f} {corner:14.2f}"
         )
+    # The fit's own summary: its inliers (error ≤ 3·scale) are the good clicks.
+    print(f'fit_homography(robust="cauchy") = {robust}')
 
     def blended(H):
         warped, mask = jaxtex.warp_backward(photo, H, VIEW_SHAPE, filter="trilinear", return_mask=True)

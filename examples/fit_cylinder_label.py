@@ -24,7 +24,6 @@ import equinox as eqx
 import imageio.v3 as iio
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 import skimage.data
 import skimage.transform
 
@@ -118,8 +117,7 @@ def main() -> None:
     uv = jnp.array([u for u, _ in CLICKS])
     clicked = jnp.array([p for _, p in CLICKS], jnp.float32)
     fit = jaxtex.fit_cylinder(uv, clicked, CAMERA, init=START)
-    status = "successful" if fit.result == optx.RESULTS.successful else "FAILED"
-    print(f"fit_cylinder: {status} in {int(fit.num_steps)} steps")
+    print(f"fit_cylinder: {fit}")
 
     def reprojected(can):
         pixels, _ = eqx.filter_vmap(CAMERA.project)(eqx.filter_vmap(can.point)(uv))

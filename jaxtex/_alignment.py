@@ -17,6 +17,7 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._checks import check_positive_int, check_shape, float_dtype
 from ._coords import pixel_to_uv, uv_to_pixel
+from ._fit_result import FitResult, summary
 from ._homography_chart import HomographyChart
 from ._least_squares import default_rcond, polish, prepare_solver, report, result_code, solve
 from ._mipmap import build_mipmap
@@ -110,16 +111,26 @@ class AlignmentFit(eqx.Module):
       √(Σ m (warped − template)² / (C Σ m)), m the coverage mask.
     - `num_steps`: `(levels,)` solver steps per pyramid level, level 0 (the
       finest) first.
-    - `result`: `optimistix.RESULTS` of the finest level, or `nonfinite_input`
-      / `singular` (textureless images, no overlap) / `nonfinite`.
+    - `result`: a `jaxtex.FitResult`: the finest level's outcome, or
+      `nonfinite_input` / `singular` (textureless images, no overlap) /
+      `nonfinite`.
+
+    No `inliers`: the fit has pixels, not points, and no robust loss or
+    `scale` to set a threshold τ; the coverage mask of `jaxtex.warp_backward`
+    (`return_mask=True`) says which template pixels the fit saw.
+
+    Printed, a fit is one line: `AlignmentFit(successful, 14 steps over 3
+    levels, rms 0.0123)` (the error in the images' units; a batch or a traced
+    fit: its result's shape).
     """
 
     H: Float[Array, "3 3"]
     rms_error: Float[Array, ""]
     num_steps: Int[Array, " levels"]
-    result: optx.RESULTS
+    result: FitResult
 
-
+    def __repr__(self):
+        return summary("AlignmentFit", self.result, self.num_steps, "", self.rms_error)
 
 
 def _zero_nonfinite(x):
@@ -239,7 +250,7 @@ def align_images(
     large displacements need an `init` within a few coarse-level pixels.
     `result` is the finest level's (a coarse level hitting `max_steps` only
     hands on a rougher start). A textureless image or no overlap gives
-    `RESULTS.singular` and H = 0 (σ_min ≤ `rcond`·σ_max, default √ε, or
+    `FitResult.singular` and H = 0 (σ_min ≤ `rcond`·σ_max, default √ε, or
     σ_max ≤ `rcond`·max|pixel value|: a Jacobian of rounding noise).
 
     **Arguments:**
@@ -248,6 +259,15 @@ def align_images(
     - `levels`: pyramid levels to use (default: down to a coarsest side ≥ 16 px).
     - `filter`: the warp's filter (`"bilinear"`, `"bicubic"`, ...; see `warp_backward`).
     - `solver`, `max_steps` (per level), `rcond`, `throw`: as in `jaxtex.fit_homography`.
+
+    **Under your own `jax.jit`**, the string, int and bool options are static
+    (they choose the program):
+
+        align = jax.jit(functools.partial(jaxtex.align_images, filter="bicubic"))
+        align = jax.jit(jaxtex.align_images, static_argnames=("levels", "filter", "max_steps", "throw"))
+        align(template, image)                      # the options by keyword, as usual
+
+    Pass a `solver` through `functools.partial` too.
 
     **Returns:** a `jaxtex.AlignmentFit(H, rms_error, num_steps, result)`.
     """

@@ -281,9 +281,10 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
 
     `result` is a `jaxtex.FitResult` (compare `fit.result ==
     jaxtex.FitResult.successful`; `fit.result.message` explains). "Undetermined"
-    is measured where it matters, on the fit itself: the Jacobian J (in the normalized chart, robust weights applied) at the
-    solution has σ_min(J) ≤ `rcond` · σ_max(J) — the data cannot pin down
-    some direction of H. `rcond` defaults to √ε (3e-4 in float32, 1.5e-8 in
+    is measured where it matters, on the fit itself: the Jacobian J (in the
+    normalized chart, robust weights applied) at the solution has
+    σ_min(J) ≤ `rcond` · σ_max(J) — the data cannot pin down some direction
+    of H. `rcond` defaults to √ε (3e-4 in float32, 1.5e-8 in
     float64): beyond it half the digits of H are noise. So a configuration
     can be undetermined in float32 and fine in float64.
 
@@ -306,9 +307,10 @@ def _messages(max_steps) -> dict[str, str]:
 _JIT_DOC = jit_doc(
     "fit_homography", 'robust="cauchy"', ("loss", "robust", "max_steps", "num_hypotheses", "throw")
 )
+_OUTCOMES_DOC += "\n\n    " + _JIT_DOC
 
 
-@fill_docstring(outcomes=_OUTCOMES_DOC, options=OPTIONS_DOC, jit=_JIT_DOC)
+@fill_docstring(outcomes=_OUTCOMES_DOC, options=OPTIONS_DOC)
 def fit_homography(
     src: Float[ArrayLike, "n 2"],
     dst: Float[ArrayLike, "n 2"],
@@ -351,8 +353,6 @@ def fit_homography(
     - `loss`: `"transfer"` or `"symmetric"`.
     {options}
     - `num_hypotheses`, `key`: the robust start's sample count and PRNG key (default `jax.random.key(0)`).
-
-    {jit}
 
     **Returns:** a `jaxtex.HomographyFit(H, rms_error, num_steps, result, inliers, num_inliers,
     inlier_rms_error)`, printed as one line.

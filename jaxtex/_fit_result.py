@@ -149,22 +149,26 @@ def _concrete(*arrays) -> bool:
     return not any(isinstance(a, jax.core.Tracer) for a in arrays)
 
 
-def summary(kind: str, result: FitResult, num_steps, error: str, rms, inliers=None, inlier_rms=None) -> str:
+def summary(
+    kind: str, result: FitResult, num_steps, unit: str, rms, inliers=None, inlier_rms=None, *, what=""
+) -> str:
     """`Kind(successful, 12 steps, rms 0.41 px, 14/20 inliers (rms 0.38 px))`; shapes for a batch or a trace.
 
-    `num_steps` may have a trailing per-level axis (`align_images`), summed.
-    `error` is the unit of the errors (`"px"`, or `""`).
+    `num_steps` may have a per-level axis (`align_images`): summed. `unit`:
+    the errors' unit (`"px"`, or `""`); `what`: a first item (`"Cylinder"`).
     """
-    unit = f" {error}" if error else ""
+    kind = f"{kind}({what}, " if what else f"{kind}("
+    unit = f" {unit}" if unit else ""
     arrays = [result.code, num_steps, rms] + ([] if inliers is None else [inliers, inlier_rms])
     if not _concrete(*arrays) or np.ndim(result.code) > 0:
         if not _concrete(*arrays):
-            return f"{kind}(traced, result shape {tuple(jnp.shape(result.code))})"
+            return f"{kind}traced, result shape {tuple(jnp.shape(result.code))})"
         names, counts = np.unique(np.ravel(result.name).astype(str), return_counts=True)
         tally = ", ".join(f"{c} {n}" for n, c in zip(names, counts))
-        return f"{kind}(batch of shape {tuple(np.shape(result.code))}: {tally})"
+        return f"{kind}batch of shape {tuple(np.shape(result.code))}: {tally})"
     steps = int(np.sum(num_steps))
-    text = f"{kind}({result.name}, {steps} step{'s' if steps != 1 else ''}, rms {float(rms):.3g}{unit}"
+    levels = f" over {np.size(num_steps)} levels" if np.ndim(num_steps) > 0 else ""
+    text = f"{kind}{result.name}, {steps} step{'s' if steps != 1 else ''}{levels}, rms {float(rms):.3g}{unit}"
     if inliers is not None:
         count, total = int(np.sum(inliers)), int(np.size(inliers))
         text += f", {count}/{total} inliers (rms {float(inlier_rms):.3g}{unit})"

@@ -227,7 +227,7 @@ def polish(residuals, delta, rcond, floor=0.0):
 
 
 def result_code(value_finite, solver_result, degenerate, finite) -> FitResult:
-    """The fit's `FitResult`: bad input first, then an undetermined fit, a non-finite value, else the solver's.
+    """The fit's `FitResult`: bad input, then an undetermined fit, a non-finite value, else the solver's.
 
     The one place where optimistix's results become jaxtex's.
     """
@@ -278,7 +278,8 @@ def inlier_statistics(e2, weights, scale, result: FitResult):
 
 OPTIONS_DOC = """- `weights`: `(N,)` non-negative weights (0 drops a point); default all 1.
     - `robust`: `None`, `"huber"` or `"cauchy"` (ρ as in `jaxtex.fit_homography`).
-    - `scale`: the robust loss's scale c, in pixels (about twice the inlier noise).
+    - `scale`: the robust loss's scale c, in pixels (about twice the inlier noise); also
+      sets the result's inlier threshold τ = 3c, robust loss or not.
     - `solver`: any optimistix least-squares solver (or minimiser); default
       `optx.LevenbergMarquardt(rtol=√ε, atol=√ε)` of the dtype. Pass one with
       `verbose=True` to watch a long fit.

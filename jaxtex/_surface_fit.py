@@ -11,8 +11,8 @@ Pᵢ = Xᵢ (camera pose θ) or `surface.point(uvᵢ)` (surface pose θ), with t
 machinery of `jaxtex.fit_homography`: `optimistix.least_squares`
 (Levenberg–Marquardt by default), the same robust losses, a truncated
 Gauss–Newton polish whose singular values tell an undetermined fit
-(`RESULTS.singular`), and a result of the same form (`PoseFit`: the fitted
-value, RMS error in pixels, steps, result code).
+(`FitResult.singular`), and a result of the same form (`PoseFit`: the fitted
+value, RMS error in pixels, inliers, steps, result code).
 
 **The chart.** Each fit works in a chart centred on its start, so that the
 parameters δ are O(1) and zero at the start:
@@ -34,15 +34,18 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import optimistix as optx
-from jaxtyping import Array, ArrayLike, Float, Int
+from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from ._camera import PinholeCamera
 from ._checks import as_shaped, check_shape, float_dtype
+from ._fit_result import FitResult, summary
 from ._least_squares import (
     OPTIONS_DOC,
     check_fit_options,
     default_rcond,
     fill_docstring,
+    inlier_statistics,
+    jit_doc,
     polish,
     prepare_solver,
     report,
@@ -75,18 +78,35 @@ class PoseFit(eqx.Module):
       its pose and radius (`world_from_camera`; `center`, `radius`,
       `world_from_local`) are zeros — a pose that maps nothing, never a
       plausible-looking one.
-    - `rms_error`: weighted RMS reprojection error in pixels,
-      √(Σ wᵢ |π(Pᵢ) − xᵢ|² / Σ wᵢ) over all points (outliers included, no
+    - `rms_error`: weighted RMS reprojection error in pixels over **all**
+      points, √(Σ wᵢ eᵢ² / Σ wᵢ), eᵢ = |π(Pᵢ) − xᵢ| (outliers included, no
       robust ρ); `inf` for non-finite input or zero total weight.
+    - `inliers`: `(N,)` boolean mask, wᵢ > 0 and eᵢ ≤ τ = 3·`scale` pixels
+      (3 px at the default `scale=1`, robust loss or not); all `False` where
+      nothing was fitted.
+    - `num_inliers`: how many; `inlier_rms_error`: the RMS of eᵢ over the
+      inliers only (inf if none), where `rms_error` also counts outliers.
     - `num_steps`: solver steps taken.
-    - `result`: an `optimistix.RESULTS` item; `RESULTS.successful` when the fit
-      converged to a well-determined pose.
+    - `result`: a `jaxtex.FitResult`; `fit.result == jaxtex.FitResult.successful`
+      when the fit converged to a well-determined pose.
+
+    Printed, a fit is one line: `PoseFit(Cylinder, successful, 9 steps, rms 0.5 px,
+    40/40 inliers (rms 0.5 px))` (a batch or a traced fit: its result's shape).
     """
 
     value: PinholeCamera | Cylinder | Sphere
     rms_error: Float[Array, ""]
     num_steps: Int[Array, ""]
-    result: optx.RESULTS
+    result: FitResult
+    inliers: Bool[Array, " n"]
+    num_inliers: Int[Array, ""]
+    inlier_rms_error: Float[Array, ""]
+
+    def __repr__(self):
+        return summary(
+            "PoseFit", self.result, self.num_steps, "px", self.rms_error, self.inliers,
+            self.inlier_rms_error, what=type(self.value).__name__,
+        )  # fmt: skip
 
 
 # ------------------------------------------------------------- the shared fit
@@ -146,7 +166,7 @@ def _project(camera: PinholeCamera, points):
 def _fit_pixels(
     model_pixels, num_params, pixels, weights, focal, *, robust, scale, solver, max_steps, rcond, dtype
 ):
-    """Least squares in δ of the residuals (model_pixels(δ) − pixels)/f: (δ, rms px, solution, degenerate)."""
+    """Least squares in δ of the residuals (model_pixels(δ) − pixels)/f: (δ, eᵢ², solution, degenerate)."""
     f = jax.lax.stop_gradient(safe_sqrt(jnp.abs(focal[0] * focal[1])))
     f = jnp.where(f > 0, f, 1.0)
     c2 = (jnp.asarray(scale, dtype) / f) ** 2
@@ -160,15 +180,16 @@ def _fit_pixels(
     delta, degenerate = polish(residuals, solution.value, rcond)
 
     e2 = jnp.sum((model_pixels(delta) - pixels) ** 2, axis=1)
-    rms = safe_sqrt(safe_divide(jnp.sum(weights * e2), jnp.sum(weights)))
-    return delta, rms, solution, degenerate
+    return delta, e2, solution, degenerate
 
 
 def _finish(
-    fn, value, fitted, rebuild, rms, solution, degenerate, finite, weights, *, throw, max_steps, undetermined
-):
-    """Result code, zeros where undetermined, `throw`; the `PoseFit`."""
+    fn, value, fitted, rebuild, e2, solution, degenerate, finite, weights, *, scale, throw, max_steps,
+    undetermined,
+):  # fmt: skip
+    """Result code, zeros where undetermined, `throw`, inliers; the `PoseFit`."""
     has_weight = jnp.sum(weights) > 0
+    rms = safe_sqrt(safe_divide(jnp.sum(weights * e2), jnp.sum(weights)))
     rms = jnp.where(finite & has_weight, rms, jnp.inf)
     result = result_code(_finite(fitted), solution.result, degenerate, finite)
     fitted = report(
@@ -182,7 +203,8 @@ def _finish(
         not_converged=f"`{fn}(..., max_steps={max_steps})` did not converge; increase `max_steps`.",
         failed=f"`{fn}(...)`: the solver failed.",
     )
-    return PoseFit(rebuild(value, fitted), rms, solution.stats["num_steps"], result)
+    inliers = inlier_statistics(e2, weights, scale, result)
+    return PoseFit(rebuild(value, fitted), rms, solution.stats["num_steps"], result, *inliers)
 
 
 _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
@@ -194,6 +216,7 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
     | NaN/inf in any input                   | `nonfinite_input`             | zeros         |
     | undetermined (above), no total weight  | `singular`                    | zeros         |
 
+    `result` is a `jaxtex.FitResult` (`fit.result.message` explains).
     "Undetermined" is measured on the fit itself: the Jacobian of the
     residuals in the chart at the solution has σ_min ≤ `rcond`·σ_max.
     Points behind the camera (Z ≤ 0) are projected onto the principal point
@@ -204,7 +227,10 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
     start is held constant)."""
 
 
-_document = fill_docstring(outcomes=_OUTCOMES_DOC, options=OPTIONS_DOC)
+def _document(fn):
+    """The shared fragments of a pose fit's docstring: outcomes, options, and how to jit `fn`."""
+    jit = jit_doc(fn.__name__, 'robust="huber"', ("robust", "max_steps", "throw"))
+    return fill_docstring(outcomes=_OUTCOMES_DOC + "\n\n    " + jit, options=OPTIONS_DOC)(fn)
 
 
 # ---------------------------------------------------------------- camera pose
@@ -418,14 +444,14 @@ def fit_camera_pose(
         points, pixels, weights, (camera.focal, camera.principal), init, dtype, fn
     )
     chart = _pose_chart(points, pixels, weights, focal, principal, init)
-    delta, rms, solution, degenerate = _fit_pixels(
+    delta, e2, solution, degenerate = _fit_pixels(
         lambda delta: _project(chart.camera(delta, focal, principal), points), 6, pixels, weights, focal,
         robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
     )  # fmt: skip
     value = chart.camera(delta, focal, principal)
     return _finish(
         fn, value, value.world_from_camera, lambda v, fitted: PinholeCamera(v.focal, v.principal, fitted),
-        rms, solution, degenerate, finite, weights, throw=throw, max_steps=max_steps,
+        e2, solution, degenerate, finite, weights, scale=scale, throw=throw, max_steps=max_steps,
         undetermined="the correspondences do not determine a pose (fewer than three non-collinear points "
         "with positive weight).",
     )  # fmt: skip
@@ -466,7 +492,7 @@ def _fit_surface(
         surface = build(init, delta, s)
         return _project(camera, jax.vmap(surface.point)(uv))
 
-    delta, rms, solution, degenerate = _fit_pixels(
+    delta, e2, solution, degenerate = _fit_pixels(
         model_pixels, num_params, pixels, weights, camera.focal,
         robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
     )  # fmt: skip
@@ -478,8 +504,8 @@ def _fit_surface(
         return eqx.tree_at(lambda t: (t.center, t.radius, t.world_from_local), v, (center, radius, frame))
 
     return _finish(
-        fn, value, fitted, rebuild, rms, solution, degenerate, finite, weights,
-        throw=throw, max_steps=max_steps, undetermined=undetermined,
+        fn, value, fitted, rebuild, e2, solution, degenerate, finite, weights,
+        scale=scale, throw=throw, max_steps=max_steps, undetermined=undetermined,
     )  # fmt: skip
 
 

@@ -11,6 +11,9 @@ static, and tests share N = 40 points, so that the dozen compiled programs
 are reused across tests.
 """
 
+import functools
+import re
+
 import jax
 import jax.numpy as jnp
 import kornia
@@ -28,7 +31,7 @@ import jaxtex
 # A documented internal: the pyramid-level map of `align_images`, tested on its own.
 from jaxtex._alignment import base_from_level
 
-RESULTS = optx.RESULTS
+RESULTS = jaxtex.FitResult  # formerly optx.RESULTS (see `jaxtex.FitResult` on migrating)
 N = 40
 SIZE = np.array([640.0, 480.0])  # (width, height) of the image the points live in
 CORNERS = np.array([[0.0, 0.0], [639.0, 0.0], [639.0, 479.0], [0.0, 479.0]])
@@ -455,3 +458,118 @@ def test_align_images_recovers_a_known_homography_to_a_tenth_of_a_pixel():
     flat = _align(template, jnp.full_like(image, 0.5), levels=2)
     assert flat.result == RESULTS.singular
     assert np.all(np.asarray(flat.H) == 0)
+
+
+# ------------------------------------------------------------ reading a fit
+
+
+def test_fit_result_items_print_their_names_and_carry_fit_messages():
+    R = jaxtex.FitResult
+    names = ("successful", "nonlinear_max_steps_reached", "singular", "nonfinite_input", "nonfinite")
+    for name in names + ("failed",):
+        item = getattr(R, name)
+        assert repr(item) == f"FitResult.{name}" and item.name == name
+        assert item.message == R.MESSAGES[name] and item.message.endswith(".")
+        assert bool(item == item) and not bool(item != item)
+    assert bool(R.successful != R.singular)
+    # jaxtex's words, not optimistix's (whose `singular` advises a linear-solver option).
+    assert "do not determine the fit" in R.singular.message and "solver" not in R.singular.message
+    assert "max_steps" in R.nonlinear_max_steps_reached.message
+    # The one mapping from optimistix's results.
+    assert bool(R.from_optimistix(optx.RESULTS.nonlinear_max_steps_reached) == R.nonlinear_max_steps_reached)
+    assert bool(R.from_optimistix(optx.RESULTS.successful) == R.successful)
+    assert bool(R.from_optimistix(optx.RESULTS.breakdown) == R.failed)
+    with pytest.raises(TypeError, match="compares with a `FitResult`"):
+        R.successful == 0  # noqa: B015
+
+
+def test_comparing_with_optimistix_results_still_works_for_one_release_and_warns():
+    R = jaxtex.FitResult
+    with pytest.warns(DeprecationWarning, match="use `jaxtex.FitResult`"):
+        assert bool(R.successful == optx.RESULTS.successful)
+    with pytest.warns(DeprecationWarning):
+        assert bool(R.singular != optx.RESULTS.successful)
+    with pytest.warns(DeprecationWarning):
+        assert not bool(R.failed == optx.RESULTS.breakdown)  # no fit returns optimistix's breakdown
+
+
+def test_a_robust_fit_reports_its_inliers_and_prints_one_line():
+    # 28 inliers with 0.5 px noise, 12 points anywhere in the image: the
+    # outliers are tens of pixels off, the inliers within τ = 3·scale = 3 px.
+    src, dst, bad = data(4, noise=0.5, outliers=12)
+    robust = fit(src.astype(np.float32), dst.astype(np.float32), robust="cauchy")
+    truth = np.ones(N, bool)
+    truth[bad] = False
+    assert robust.result == jaxtex.FitResult.successful
+    assert np.array_equal(np.asarray(robust.inliers), truth)
+    assert int(robust.num_inliers) == N - 12
+    assert float(robust.inlier_rms_error) < 1.0 < 20 < float(robust.rms_error)
+    text = repr(robust)
+    pattern = r"HomographyFit\(successful, \d+ steps, rms [\d.]+ px, 28/40 inliers \(rms 0\.[\d]+ px\)\)"
+    assert re.fullmatch(pattern, text), text
+    assert str(robust) == text
+
+
+def test_a_fit_without_data_has_no_inliers():
+    line = np.stack([np.linspace(0, 600, N), np.linspace(0, 400, N)], axis=1)
+    flat = fit(line, project(H_TRUE, line))
+    assert flat.result == RESULTS.singular
+    assert not np.any(np.asarray(flat.inliers)) and int(flat.num_inliers) == 0
+    assert float(flat.inlier_rms_error) == np.inf
+    assert repr(flat).startswith("HomographyFit(singular, ")
+
+
+def test_a_batch_prints_its_outcomes_and_compares_under_vmap():
+    problems = [data(10 + k, noise=0.5) for k in range(3)]
+    src = np.stack([p[0] for p in problems]).astype(np.float32)
+    dst = np.stack([p[1] for p in problems]).astype(np.float32)
+    weights = np.ones((3, N), np.float32)
+
+    def verdict(s, d, w):
+        fitted = fit(s, d, w)  # the batched program of `test_vmap_over_problems_matches_a_loop`
+        return fitted, fitted.result == jaxtex.FitResult.successful
+
+    batched, successful = jax.vmap(verdict)(src, dst, weights)
+    assert successful.shape == (3,) and bool(jnp.all(successful))
+    assert repr(batched) == "HomographyFit(batch of shape (3,): 3 successful)"
+    assert repr(batched.result) == "FitResult([successful, successful, successful], shape=(3,))"
+    assert batched.inliers.shape == (3, N) and bool(jnp.all(batched.num_inliers == N))
+
+
+def test_a_traced_fit_prints_its_shape():
+    texts = []
+
+    def traced(s, d):
+        fitted = jaxtex.fit_homography(s, d)
+        texts.append(repr(fitted))
+        texts.append(repr(fitted.result))
+        return fitted.H
+
+    src, dst, _ = data(11)
+    jax.eval_shape(traced, jnp.asarray(src, jnp.float32), jnp.asarray(dst, jnp.float32))  # tracing only
+    assert texts == ["HomographyFit(traced, result shape ())", "FitResult(traced, shape=())"]
+
+
+# One program per jit form with a string option: the `static_argnames` form
+# is `_fit` above; this is the `functools.partial` form of the docstrings.
+_cauchy = jax.jit(functools.partial(jaxtex.fit_homography, robust="cauchy"))
+
+
+def test_the_callers_jit_with_a_string_option_by_partial_and_by_static_argnames():
+    src, dst, _ = data(4, noise=0.5, outliers=12)
+    src, dst = jnp.asarray(src, jnp.float32), jnp.asarray(dst, jnp.float32)
+    weights = jnp.ones((N,), jnp.float32)
+    by_partial = _cauchy(src, dst, weights=weights)
+    by_static = _fit(src, dst, weights=weights, robust="cauchy")  # the program of `fit(..., robust="cauchy")`
+    assert by_partial.result == by_static.result == RESULTS.successful
+    np.testing.assert_allclose(np.asarray(by_partial.H), np.asarray(by_static.H), rtol=1e-5, atol=1e-5)
+    doc = jaxtex.fit_homography.__doc__
+    assert "static_argnames" in doc and "functools.partial" in doc
+
+
+def test_an_alignment_prints_one_line():
+    template, image, _, _, _ = _camera_pair()
+    result = _align(template, image, levels=2)  # the program of the test above
+    text = repr(result)
+    assert re.fullmatch(r"AlignmentFit\(successful, \d+ steps over 2 levels, rms 0\.\d+\)", text), text
+    assert not hasattr(result, "inliers")  # pixels, not points: see `AlignmentFit`

@@ -10,11 +10,13 @@ options static, and all problems have N = 24 points and explicit weights, so
 tests share the few compiled programs.
 """
 
+import functools
+import re
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 import pytest
 from helpers import (
     assert_dtype,
@@ -30,7 +32,7 @@ import jaxtex
 from jaxtex._rotations import rotation_exp
 from jaxtex._surface_fit import closed_form_pose
 
-RESULTS = optx.RESULTS
+RESULTS = jaxtex.FitResult  # formerly optx.RESULTS (see `jaxtex.FitResult` on migrating)
 N = 24
 SHAPE = (240, 320)  # (height, width)
 STATIC = ("robust", "max_steps", "throw")
@@ -508,3 +510,57 @@ def test_a_whole_fit_eagerly_equals_the_jitted_one():
     for a, b in zip(jax.tree_util.tree_leaves(eager.value), jax.tree_util.tree_leaves(jitted.value)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-9, atol=1e-11)
     np.testing.assert_allclose(float(eager.rms_error), float(jitted.rms_error), rtol=1e-9)
+
+
+# ------------------------------------------------------------ reading a fit
+
+
+def test_a_robust_fit_reports_its_inliers_and_prints_one_line():
+    # The data of `test_robust_fit_ignores_outliers` (the same program): 4
+    # mis-clicks of 24, 40+ px off; the rest within τ = 3·scale = 3 px.
+    truth = cylinder()
+    uv = visible_uv(truth, 8)
+    pixels = observe(truth, uv, noise=0.3, seed=9)
+    pixels[:4] += np.array([[40.0, -25.0], [-30.0, 35.0], [25.0, 30.0], [-45.0, -20.0]])
+    robust = fit_cyl(uv, pixels, perturbed_cylinder(10), robust="cauchy", scale=1.0)
+    assert robust.result == jaxtex.FitResult.successful
+    assert np.array_equal(np.asarray(robust.inliers), np.arange(N) >= 4)
+    assert int(robust.num_inliers) == N - 4
+    assert float(robust.inlier_rms_error) < 0.6 < 10 < float(robust.rms_error)
+    text = repr(robust)
+    pattern = r"PoseFit\(Cylinder, successful, \d+ steps, rms [\d.]+ px, 20/24 inliers \(rms 0\.\d+ px\)\)"
+    assert re.fullmatch(pattern, text), text
+
+
+def test_a_batch_of_pose_fits_prints_its_outcomes_and_compares_under_vmap():
+    truth = cylinder()
+    uv = np.stack([visible_uv(truth, 20 + k) for k in range(3)])
+    pixels = np.stack([observe(truth, uv[k], noise=0.3, seed=k) for k in range(3)])
+    init = jax.tree_util.tree_map(lambda *xs: np.stack(xs), *[perturbed_cylinder(30 + k) for k in range(3)])
+
+    def verdict(uv, pixels, init):
+        fitted = fit_cyl(uv, pixels, init)  # the batched program of `test_vmap_over_problems_matches_a_loop`
+        return fitted, fitted.result == jaxtex.FitResult.successful
+
+    batched, successful = jax.vmap(verdict)(uv, pixels, init)
+    assert successful.shape == (3,) and bool(jnp.all(successful))
+    assert repr(batched) == "PoseFit(Cylinder, batch of shape (3,): 3 successful)"
+    assert batched.inliers.shape == (3, N) and bool(jnp.all(batched.num_inliers == N))
+
+
+# The `functools.partial` form of the docstrings' jit (the `static_argnames`
+# form is `_cylinder` and the others above, called with `robust=...`).
+_huber_sphere = jax.jit(functools.partial(jaxtex.fit_sphere, robust="huber"))
+
+
+def test_the_callers_jit_with_a_string_option_by_partial():
+    truth = sphere()
+    uv = visible_uv(truth, 2)
+    turned = SPHERE["frame"] @ frame(0.1, -0.1, 0.1)
+    init = sphere(center=SPHERE["center"] + [0.06, -0.05, 0.04], frame=turned)
+    result = _huber_sphere(jnp.asarray(uv), jnp.asarray(observe(truth, uv)), camera(), init=init)
+    assert result.result == RESULTS.successful
+    assert max(pose_error(result.value, truth)) < 1e-9  # noiseless: Huber's minimum is the truth
+    assert repr(result).startswith("PoseFit(Sphere, successful, ")
+    for fn in (jaxtex.fit_camera_pose, jaxtex.fit_cylinder, jaxtex.fit_sphere):
+        assert f"functools.partial(jaxtex.{fn.__name__}" in fn.__doc__ and "static_argnames" in fn.__doc__
