@@ -55,7 +55,13 @@ class FitResult(eqx.Module):
 
     Compare with `==` (an array of booleans, also under `jit` and `vmap`):
     `fit.result == jaxtex.FitResult.successful`. `name` and `message` give
-    the text of a concrete result (an array of them for a batch).
+    the text of a concrete result (an array of them for a batch). It is an
+    array leaf of the fit, `code` (an index into `FitResult.MESSAGES`).
+
+    The names are optimistix's, so code comparing with `optx.RESULTS.x`
+    migrates to `jaxtex.FitResult.x`. For one release `fit.result ==
+    optx.RESULTS.x` still works (by name) with a `DeprecationWarning`; the
+    reversed order `optx.RESULTS.x == fit.result` raises optimistix's error.
     """
 
     code: Int[Array | np.ndarray, "*batch"]
@@ -102,6 +108,7 @@ class FitResult(eqx.Module):
         return ours
 
     def is_concrete(self) -> bool:
+        """Whether the code is a value (not a tracer), so that it can be printed."""
         return not isinstance(self.code, jax.core.Tracer)
 
     @property
