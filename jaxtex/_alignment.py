@@ -260,14 +260,10 @@ def align_images(
     - `filter`: the warp's filter (`"bilinear"`, `"bicubic"`, ...; see `warp_backward`).
     - `solver`, `max_steps` (per level), `rcond`, `throw`: as in `jaxtex.fit_homography`.
 
-    **Under your own `jax.jit`**, the string, int and bool options are static
-    (they choose the program):
-
-        align = jax.jit(functools.partial(jaxtex.align_images, filter="bicubic"))
-        align = jax.jit(jaxtex.align_images, static_argnames=("levels", "filter", "max_steps", "throw"))
-        align(template, image)                      # the options by keyword, as usual
-
-    Pass a `solver` through `functools.partial` too.
+    **Under your own `jax.jit`**, the string, int and bool options are static:
+    `jax.jit(functools.partial(jaxtex.align_images, filter="bicubic"))`, or
+    `jax.jit(jaxtex.align_images, static_argnames=("levels", "filter", "max_steps", "throw"))`
+    (a `solver` through `functools.partial`).
 
     **Returns:** a `jaxtex.AlignmentFit(H, rms_error, num_steps, result)`.
     """

@@ -354,8 +354,7 @@ def fit_homography(
     {options}
     - `num_hypotheses`, `key`: the robust start's sample count and PRNG key (default `jax.random.key(0)`).
 
-    **Returns:** a `jaxtex.HomographyFit(H, rms_error, num_steps, result, inliers, num_inliers,
-    inlier_rms_error)`, printed as one line.
+    **Returns:** a `jaxtex.HomographyFit` (H, errors, inliers, steps, result; printed as one line).
     """
     data = _Correspondences.checked(src, dst, weights, init).masked()
     check_option("loss", loss, LOSSES)

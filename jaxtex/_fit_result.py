@@ -19,7 +19,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
-import wadler_lindig as wl
 from jaxtyping import Array, Bool, Int
 
 # name → message, in code order. The names are optimistix's where the meaning is.
@@ -129,10 +128,6 @@ class FitResult(eqx.Module):
         names = np.ravel(self.name).tolist()
         shown = ", ".join(names[:_SHOWN]) + (", ..." if len(names) > _SHOWN else "")
         return f"FitResult([{shown}], shape={tuple(np.shape(self.code))})"
-
-    def __pdoc__(self, **kwargs):
-        del kwargs
-        return wl.TextDoc(repr(self))
 
 
 def _lookup(code, texts):

@@ -573,3 +573,5 @@ def test_an_alignment_prints_one_line():
     text = repr(result)
     assert re.fullmatch(r"AlignmentFit\(successful, \d+ steps over 2 levels, rms 0\.\d+\)", text), text
     assert not hasattr(result, "inliers")  # pixels, not points: see `AlignmentFit`
+    doc = jaxtex.align_images.__doc__  # `_align` is the `static_argnames` form it shows
+    assert "static_argnames" in doc and "functools.partial" in doc
