@@ -29,7 +29,6 @@ import common
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 import pytest
 from common import Case
 
@@ -79,7 +78,7 @@ def problem(batch=BATCH):
     p = dict(src=src32, dst=dst32, src64=src32.astype(np.float64), dst64=dst32.astype(np.float64),
              src_j=jnp.asarray(src32), dst_j=jnp.asarray(dst32), fit=_fit())  # fmt: skip
     fitted = p["fit"](p["src_j"], p["dst_j"])
-    assert bool(jnp.all(fitted.result == optx.RESULTS.successful))
+    assert bool(jnp.all(fitted.result == jaxtex.FitResult.successful))
     # The best of the two geometric fits on each problem: the least-squares optimum, as far as we know.
     best = _rms(fitted.H, p["src64"], p["dst64"])
     if common.have("opencv"):
