@@ -16,6 +16,7 @@ import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._checks import check_positive_int, check_shape, float_dtype
+from ._compile import compile_once
 from ._coords import pixel_to_uv, uv_to_pixel
 from ._homography_chart import HomographyChart
 from ._least_squares import default_rcond, polish, prepare_solver, report, result_code, solve
@@ -208,6 +209,7 @@ def _messages(max_steps) -> dict[str, str]:
     )
 
 
+@compile_once(static=("levels", "max_steps", "solver"))
 def align_images(
     template: Float[ArrayLike, "h w C"],
     image: Float[ArrayLike, "H W C"],

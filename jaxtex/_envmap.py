@@ -36,6 +36,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._checks import as_shaped, check_positive_int, float_dtype
+from ._compile import compile_once
 from ._coords import to_pixel, to_uv, uv_to_pixel
 from ._filters import AbstractFilter, Bilinear, Nearest, Trilinear, resolve_filter, sample_mipmap
 from ._footprint import entries, texel_jacobian
@@ -244,6 +245,7 @@ def _with_mirrored_rows(mipmap):
     return MipMap.from_levels([jnp.concatenate([level, level[::-1]], axis=0) for level in levels])
 
 
+@compile_once(static=("max_anisotropy",))
 def sample_latlong(
     env: Float[ArrayLike, "H W C"] | MipMap,
     direction: Float[ArrayLike, "*batch 3"],
@@ -473,6 +475,7 @@ def _check_faces(faces):
     return faces
 
 
+@compile_once()
 def sample_cube(
     faces: Float[ArrayLike, "6 N N C"],
     direction: Float[ArrayLike, "*batch 3"],
@@ -639,6 +642,7 @@ def spheremap_uv(
     return _over_directions(_in_env(_spheremap_uv_one, world_from_env), direction)
 
 
+@compile_once(static=("max_anisotropy",))
 def sample_spheremap(
     env: Float[ArrayLike, "H W C"] | MipMap,
     direction: Float[ArrayLike, "*batch 3"],

@@ -22,6 +22,7 @@ import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int, PRNGKeyArray
 
 from ._checks import check_option, check_positive_int, check_shape, float_dtype
+from ._compile import compile_once
 from ._homography_chart import HomographyChart
 from ._least_squares import (
     OPTIONS_DOC,
@@ -284,6 +285,7 @@ def _messages(max_steps) -> dict[str, str]:
     )
 
 
+@compile_once(static=("max_steps", "num_hypotheses", "solver"))
 @fill_docstring(outcomes=_OUTCOMES_DOC, options=OPTIONS_DOC)
 def fit_homography(
     src: Float[ArrayLike, "n 2"],

@@ -11,8 +11,9 @@ computes no screen-space derivatives. `render` is traced once per scene
 structure; the traced leaves (colours, positions, textures) can change, and
 be differentiated, without recompiling.
 
-Call `render` under `equinox.filter_jit` when materials hold Python
-functions (procedural bump or displacement), since those are static.
+`render` compiles itself (`jaxtex/_compile.py`): a material's Python
+functions (procedural bump or displacement) are static fields, hashed by
+identity, so define them once rather than per call.
 """
 
 import dataclasses
@@ -25,6 +26,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._camera import PinholeCamera
 from ._checks import as_float_array, check_option, check_positive_int
+from ._compile import compile_once
 from ._displacement import displaced_normal, intersect_displaced
 from ._envmap import reflect, sample_latlong
 from ._filters import AbstractFilter, resolve_filter, sample_mipmap
@@ -70,8 +72,8 @@ class Material(eqx.Module):
     - `bump`: height texture `(H, W, 1)` (central differences), or
       `bump_function` uv ↦ B (autodiff), scaled by `bump_scale`: Blinn bump mapping.
     - `displacement`: height texture `(H, W, 1)` or `displacement_function`,
-      scaled by `displacement_scale`, with `displacement_bound` ≥ max |B| (static):
-      the surface itself is moved.
+      scaled by `displacement_scale`, with `displacement_bound` ≥ max |scale · B|
+      (traced, like every float here): the surface itself is moved.
     - `specular`: k_s (with `shininess`) — no specular code without it.
     - `reflectivity`: mix with the scene's environment reflected at the point.
     - `k_a`: ambient reflectance.
@@ -87,7 +89,7 @@ class Material(eqx.Module):
     displacement: Float[Array, "H W 1"] | None = None
     displacement_function: HeightFunction | None = eqx.field(static=True, default=None)
     displacement_scale: Float[Array, ""] = eqx.field(converter=as_float_array, default=1.0)
-    displacement_bound: float = eqx.field(static=True, default=0.0)
+    displacement_bound: Float[Array, ""] = eqx.field(converter=as_float_array, default=0.0)
     specular: Float[Array, "..."] | None = None
     shininess: Float[Array, ""] = eqx.field(converter=as_float_array, default=32.0)
     reflectivity: Float[Array, ""] | None = None
@@ -109,7 +111,9 @@ class Material(eqx.Module):
         if self.displacement is not None and self.displacement_function is not None:
             raise ValueError("give `displacement` (a height texture) or `displacement_function`, not both.")
         displaced = self.displacement is not None or self.displacement_function is not None
-        if displaced and not self.displacement_bound > 0:
+        # Checked where the value is known: a traced bound (a Material built under jit) cannot be.
+        concrete = not isinstance(self.displacement_bound, jax.core.Tracer)
+        if displaced and concrete and not self.displacement_bound > 0:
             raise ValueError("a displacement needs `displacement_bound` > 0, a bound on |scale · height|.")
 
     def bump_height(self):
@@ -260,6 +264,7 @@ def render_pixel(scene: Scene, pixel: Float[ArrayLike, "2"]) -> Float[Array, " C
     return jnp.where(jnp.isfinite(distance[nearest]), colours[nearest], background)
 
 
+@compile_once(static=("shape", "supersample", "block_size"))
 def render(
     scene: Scene, shape: tuple[int, int], *, supersample: int = 1, block_size: int = 16384
 ) -> Float[Array, "H W C"]:

@@ -38,6 +38,7 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._camera import PinholeCamera
 from ._checks import as_shaped, check_shape, float_dtype
+from ._compile import compile_once
 from ._least_squares import (
     OPTIONS_DOC,
     check_fit_options,
@@ -368,6 +369,7 @@ def _pose_chart(points, pixels, weights, focal, principal, init) -> _PoseChart:
     return _PoseChart(R0, c0, jnp.where(D > 0, D, 1.0))
 
 
+@compile_once(static=("max_steps", "solver"))
 @_document
 def fit_camera_pose(
     points: Float[ArrayLike, "n 3"],
@@ -496,6 +498,7 @@ def _build_sphere(init, delta, s):
     return Sphere(init.center + s * delta[3:6], init.radius, init.world_from_local @ rotation_exp(delta[:3]))
 
 
+@compile_once(static=("max_steps", "solver"))
 @_document
 def fit_cylinder(
     uv: Float[ArrayLike, "n 2"],
@@ -557,6 +560,7 @@ def fit_cylinder(
     )  # fmt: skip
 
 
+@compile_once(static=("max_steps", "solver"))
 @_document
 def fit_sphere(
     uv: Float[ArrayLike, "n 2"],
