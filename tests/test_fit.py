@@ -203,9 +203,10 @@ def test_vmap_over_problems_matches_a_loop():
     assert bool(jnp.all(batched.result == RESULTS.successful))
 
 
-def test_a_whole_fit_eagerly_equals_the_jitted_one():
-    # One whole robust fit run op by op (optimistix's loop compiles each
-    # step's primitives separately: seconds, once) against the jitted program.
+def test_a_whole_fit_outside_any_jit_equals_one_inside_the_callers_jit():
+    # One whole robust fit called outside any jit (its own program, compiled
+    # once: `jaxtex/_compile.py`) against the same fit traced into the
+    # caller's `jax.jit`.
     src, dst, _ = data(14, noise=0.5, outliers=6)
     options = dict(robust="cauchy", scale=1.0)
     eager = jaxtex.fit_homography(jnp.asarray(src), jnp.asarray(dst), weights=jnp.ones(N), **options)

@@ -326,8 +326,8 @@ _closed_form = jax.jit(closed_form_pose)
 
 def test_closed_form_start_and_eager_matches_jit():
     # jaxtex's own pieces of the fits, eagerly and jitted: the rotation chart
-    # and the closed-form start. (A whole fit op by op is
-    # `test_a_whole_fit_eagerly_equals_the_jitted_one`.)
+    # and the closed-form start. (A whole fit outside any jit against one in
+    # the caller's jit: `test_a_whole_fit_outside_any_jit_equals_one_inside_the_callers_jit`.)
     assert_eager_matches_jit(_exp, jnp.array([0.3, -0.2, 0.1]), rtol=1e-14, atol=1e-15)
     rng = np.random.default_rng(12)
     points, _ = cloud(11)
@@ -490,9 +490,10 @@ def test_public_api():
         assert "**Arguments:**" in doc and "`singular`" in doc
 
 
-def test_a_whole_fit_eagerly_equals_the_jitted_one():
-    # One whole cylinder fit run op by op (~8 s: optimistix's loop compiles
-    # each step's primitives separately) against the jitted program.
+def test_a_whole_fit_outside_any_jit_equals_one_inside_the_callers_jit():
+    # One whole cylinder fit called outside any jit (its own program, compiled
+    # once: `jaxtex/_compile.py`) against the same fit traced into the
+    # caller's `jax.jit`.
     truth = cylinder()
     uv = visible_uv(truth, 40)[:8]
     pixels = observe(truth, uv, noise=0.3, seed=40)
