@@ -22,6 +22,7 @@ import numpy as np
 import optimistix as optx
 import skimage.data
 import skimage.transform
+from compilation_cache import add_cache_options, use_cache
 
 import jaxtex
 
@@ -34,7 +35,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="align_photos.png", help="PNG file to write")
     parser.add_argument("--verbose", action="store_true", help="print the solver's progress at each step")
+    add_cache_options(parser)
     args = parser.parse_args()
+    use_cache(args)
 
     photo = skimage.data.astronaut().astype(np.float64) / 255  # (512, 512, 3)
     h, w = SHAPE

@@ -21,6 +21,7 @@ import imageio.v3 as iio
 import jax.numpy as jnp
 import numpy as np
 import skimage.data
+from compilation_cache import add_cache_options, use_cache
 
 import jaxtex
 
@@ -54,7 +55,9 @@ def mark(image, points, colour, radius=3):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="fit_correspondences.png", help="PNG file to write")
+    add_cache_options(parser)
     args = parser.parse_args()
+    use_cache(args)
 
     photo = jnp.asarray(skimage.data.astronaut(), jnp.float32) / 255  # (512, 512, 3)
     h, w = photo.shape[:2]

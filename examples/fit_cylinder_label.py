@@ -27,6 +27,7 @@ import numpy as np
 import optimistix as optx
 import skimage.data
 import skimage.transform
+from compilation_cache import add_cache_options, use_cache
 
 import jaxtex
 
@@ -113,7 +114,9 @@ def rotation_degrees(a, b):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="fit_cylinder_label.png", help="PNG file to write")
+    add_cache_options(parser)
     args = parser.parse_args()
+    use_cache(args)
 
     uv = jnp.array([u for u, _ in CLICKS])
     clicked = jnp.array([p for _, p in CLICKS], jnp.float32)

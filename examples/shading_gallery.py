@@ -19,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import skimage.data
 import skimage.transform
+from compilation_cache import add_cache_options, use_cache
 
 import jaxtex
 
@@ -45,7 +46,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out-dir", default="gallery", type=pathlib.Path)
     parser.add_argument("--size", default=160, type=int, help="image height in pixels")
+    add_cache_options(parser)
     args = parser.parse_args()
+    use_cache(args)
     args.out_dir.mkdir(parents=True, exist_ok=True)
     shape = (args.size, args.size * 3 // 2)
     render = eqx.filter_jit(lambda scene: jaxtex.render(scene, shape, supersample=2))

@@ -36,7 +36,9 @@ def command(name, workdir):
     """The user's command line for example `name`, writing into `workdir`."""
     extra, _, _ = CASES[name]
     where = ["--out-dir", str(workdir)] if name == "shading_gallery" else ["--out", str(workdir / "out.png")]
-    return [sys.executable, str(EXAMPLES / f"{name}.py"), *where, *extra], None
+    # A compilation cache of its own: the test neither reads nor fills the user's.
+    cache = ["--cache-dir", str(workdir / "jax-cache")]
+    return [sys.executable, str(EXAMPLES / f"{name}.py"), *where, *cache, *extra], None
 
 
 def marked(name):
