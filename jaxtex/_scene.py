@@ -273,6 +273,9 @@ def render(
     `supersample=n` averages n×n rays per pixel at ((k + ½)/n − ½) offsets —
     anti-aliasing of edges and silhouettes, traced only when n > 1. Pixels
     are processed `block_size` at a time (`jax.lax.map`), bounding memory.
+    One program per scene structure and `shape`, `supersample`, `block_size`
+    (static), compiled on the first call, also outside any jit; the scene's
+    floats are traced (`jaxtex/_compile.py`).
     """
     supersample = check_positive_int("supersample", supersample)
     block_size = check_positive_int("block_size", block_size)

@@ -141,6 +141,20 @@ CASES = {
         [dict(lod_bias=0.25)],
         dict(max_anisotropy=2),
     ),
+    # The warps and `build_mipmap` jit their own programs, by the same rule.
+    "warp_backward": (
+        lambda **o: jaxtex.warp_backward(TEMPLATE, SHIFT, (8, 8), **o),
+        dict(filter="trilinear", lod_bias=0.0, border=0.0),
+        [dict(lod_bias=0.5, border=0.25)],
+        dict(filter="nearest_mipmap"),
+    ),
+    "warp_forward": (
+        lambda **o: jaxtex.warp_forward(TEMPLATE, SHIFT, (8, 8), **o),
+        dict(border=0.0),
+        [dict(border=0.5)],
+        dict(splat="bilinear"),
+    ),
+    "build_mipmap": (lambda **o: jaxtex.build_mipmap(TEXTURE, **o), dict(levels=None), [], dict(levels=2)),
 }
 
 
@@ -203,6 +217,15 @@ def test_nests_under_the_callers_grad():
     step = 1e-5
     numeric = (total(0.3 + step) - total(0.3 - step)) / (2 * step)
     np.testing.assert_allclose(auto, numeric, rtol=1e-5, atol=1e-8)
+
+
+def test_a_material_with_a_traced_displacement_bound_can_be_built_under_jit():
+    def build(bound):
+        return jaxtex.Material(displacement_function=ridges, displacement_bound=bound).displacement_bound
+
+    assert jax.eval_shape(build, 0.1).shape == ()
+    with pytest.raises(ValueError, match="displacement_bound"):
+        build(0.0)
 
 
 def test_the_wrapper_keeps_signature_and_docstring():
