@@ -191,11 +191,16 @@ def test_zero_weights_drop_points():
 # ------------------------------------------------------- batching, gradients
 
 
-def test_vmap_over_problems_matches_a_loop():
+def three_problems():
+    """Three noisy problems stacked for `vmap`: src, dst and weights, float32."""
     problems = [data(10 + k, noise=0.5) for k in range(3)]
     src = np.stack([p[0] for p in problems]).astype(np.float32)
     dst = np.stack([p[1] for p in problems]).astype(np.float32)
-    weights = np.ones((3, N), np.float32)
+    return src, dst, np.ones((3, N), np.float32)
+
+
+def test_vmap_over_problems_matches_a_loop():
+    src, dst, weights = three_problems()
 
     def one(s, d, w):
         return fit(s, d, w)
@@ -521,10 +526,7 @@ def test_a_fit_without_data_has_no_inliers():
 
 
 def test_a_batch_prints_its_outcomes_and_compares_under_vmap():
-    problems = [data(10 + k, noise=0.5) for k in range(3)]
-    src = np.stack([p[0] for p in problems]).astype(np.float32)
-    dst = np.stack([p[1] for p in problems]).astype(np.float32)
-    weights = np.ones((3, N), np.float32)
+    src, dst, weights = three_problems()
 
     def verdict(s, d, w):
         fitted = fit(s, d, w)  # the batched program of `test_vmap_over_problems_matches_a_loop`
