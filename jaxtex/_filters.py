@@ -59,7 +59,14 @@ class AbstractFilter(eqx.Module):
 
     @abc.abstractmethod
     def lookup(self, mipmap: MipMap, u: Array, v: Array, footprint, *, wrap: str, border: Array) -> Array:
-        """The value at finite u, v (any leading shape), the footprint's `entries` in texels of level 0."""
+        """The filtered value at finite u, v of one dtype with the mipmap, any leading shape.
+
+        `footprint` = (J₀₀, J₀₁, J₁₀, J₁₁), the footprint's `entries` in texels
+        of level 0. Written for arrays of any leading shape (no vmap of a
+        per-point closure), so that `warp_backward` calls it on whole blocks of
+        pixels, with u, v and the entries as it computes them
+        (docs/performance.md, "Unstacked footprints").
+        """
 
 
 class AbstractLevel0Filter(AbstractFilter):
@@ -263,17 +270,6 @@ def resolve_filter(
     return spec(**given)
 
 
-def filtered_lookup(mipmap, u, v, footprint, *, filter: AbstractFilter, wrap, border):
-    """`sample_mipmap` on checked arrays of one dtype: finite u, v and the footprint's `entries`.
-
-    `footprint` = (J₀₀, J₀₁, J₁₀, J₁₁) in texels of level 0. Written for
-    arrays of any leading shape (no vmap of a per-point closure), so that
-    `warp_backward` calls this on whole blocks of pixels, with u, v and the
-    entries as it computes them (docs/performance.md, "Unstacked footprints").
-    """
-    return filter.lookup(mipmap, u, v, footprint, wrap=wrap, border=border)
-
-
 def sample_mipmap(
     mipmap: MipMap,
     uv: Float[ArrayLike, "*batch 2"],
@@ -319,5 +315,5 @@ def sample_mipmap(
     finite = jnp.isfinite(uv[..., 0]) & jnp.isfinite(uv[..., 1])
     uv = jnp.where(finite[..., None], uv, 0)
     footprint = entries(texel_jacobian(jacobian, mipmap.shapes[0]))
-    value = filtered_lookup(mipmap, uv[..., 0], uv[..., 1], footprint, filter=spec, wrap=wrap, border=border)
+    value = spec.lookup(mipmap, uv[..., 0], uv[..., 1], footprint, wrap=wrap, border=border)
     return jnp.where(finite[..., None], value, border)

@@ -16,7 +16,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import as_shaped, check_option, check_positive_int, float_dtype
 from ._coords import to_uv
-from ._filters import EWA, AbstractFilter, Anisotropic, filtered_lookup, resolve_filter
+from ._filters import EWA, AbstractFilter, Anisotropic, resolve_filter
 from ._mipmap import MipMap, build_mipmap, check_mipmap
 from ._numerics import safe_divide
 from ._projective import invert_homography
@@ -274,8 +274,8 @@ def _mip_samples(pull, ys, dx, dy):
     x, y, r, valid = _preimages(pull.src_from_dst, xs + dx, ys + dy, own_kernels=True)
     coverage = _coverage(pull, x, y, valid)
     height, width = pull.image.shape[:2]
-    value = filtered_lookup(pull.mipmap, to_uv(x, width), to_uv(y, height), _footprint_at(pull, x, y, r),
-                            filter=pull.spec, wrap=pull.plan.wrap, border=pull.border)  # fmt: skip
+    value = pull.spec.lookup(pull.mipmap, to_uv(x, width), to_uv(y, height), _footprint_at(pull, x, y, r),
+                             wrap=pull.plan.wrap, border=pull.border)  # fmt: skip
     return jnp.where(valid[..., None], value, pull.border), coverage
 
 
