@@ -13,6 +13,9 @@ inverses (not adjugates of either sign), and normalization divides by
 `|H[2, 2]|`, never by the signed value.
 """
 
+import functools
+import operator
+
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
@@ -121,21 +124,26 @@ def _check_quad(name, quad):
     return quad.astype(float_dtype(quad))
 
 
-def _three_collinear(corners):
-    """Whether some three of the four corners (scalars `(x, y)` each) are collinear, to rounding.
+def _turns(corners, rtol):
+    """The four turns of a quad (corners as scalars `(x, y)`): each `(cross, bound)`.
 
-    The four triples are the four turns (c_k, c_{k+1}, c_{k+2}); a turn is
-    straight where |cross| ≤ `QUAD_RTOL_IN_EPS` ε |e_k| |e_{k+1}| (the sine
-    of its angle, as in `quad_is_valid`), compared squared (no square root).
+    Turn k is (c_k, c_{k+1}, c_{k+2}), cross = e_k × e_{k+1} of the edges
+    e_k = c_{k+1} − c_k, and bound = rtol |e_k| |e_{k+1}|: |cross| ≤ bound is
+    a straight turn (three collinear corners), to a sine of rtol. The four
+    turns are the four triples of corners.
     """
-    x0 = corners[0][0]
-    rtol = QUAD_RTOL_IN_EPS * jnp.finfo(x0.dtype).eps
     edges = [(b[0] - a[0], b[1] - a[1]) for a, b in zip(corners, corners[1:] + corners[:1])]
-    straight = []
-    for (ax, ay), (bx, by) in zip(edges, edges[1:] + edges[:1]):
-        cross = ax * by - ay * bx
-        straight.append(cross * cross <= rtol * rtol * (ax * ax + ay * ay) * (bx * bx + by * by))
-    return straight[0] | straight[1] | straight[2] | straight[3]
+    length = [jnp.sqrt(ex * ex + ey * ey) for ex, ey in edges]
+    return [
+        (ax * by - ay * bx, rtol * la * lb)
+        for (ax, ay), (bx, by), la, lb in zip(edges, edges[1:] + edges[:1], length, length[1:] + length[:1])
+    ]
+
+
+def _three_collinear(corners):
+    """Whether some three of the four corners are collinear, within `quad_is_valid`'s default tolerance."""
+    rtol = QUAD_RTOL_IN_EPS * jnp.finfo(corners[0][0].dtype).eps
+    return functools.reduce(operator.or_, [jnp.abs(cross) <= bound for cross, bound in _turns(corners, rtol)])
 
 
 def _heckbert(quad):
@@ -310,15 +318,11 @@ def quad_is_valid(quad: Float[ArrayLike, "4 2"], *, rtol: float | None = None) -
     `rtol` defaults to 64 ε of the dtype (`QUAD_RTOL_IN_EPS`: rounding in the cross products).
     """
     quad = _check_quad("quad", quad)
-    dtype = quad.dtype
-    rtol = QUAD_RTOL_IN_EPS * jnp.finfo(dtype).eps if rtol is None else rtol
-    edges = jnp.roll(quad, -1, axis=0) - quad
-    nxt = jnp.roll(edges, -1, axis=0)
-    cross = edges[:, 0] * nxt[:, 1] - edges[:, 1] * nxt[:, 0]
-    length = jnp.sqrt(jnp.sum(edges * edges, axis=1))
-    bound = rtol * length * jnp.roll(length, -1)
-    finite = jnp.all(jnp.isfinite(quad))
-    return finite & (jnp.all(cross > bound) | jnp.all(cross < -bound))
+    rtol = QUAD_RTOL_IN_EPS * jnp.finfo(quad.dtype).eps if rtol is None else rtol
+    turns = _turns(_rows_of_quad(quad), rtol)
+    left = functools.reduce(operator.and_, [cross > bound for cross, bound in turns])
+    right = functools.reduce(operator.and_, [cross < -bound for cross, bound in turns])
+    return jnp.all(jnp.isfinite(quad)) & (left | right)
 
 
 def hartley_normalization(points: Float[Array, "n 2"], weights: Float[Array, " n"]) -> Float[Array, "3 3"]:
