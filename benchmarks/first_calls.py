@@ -36,13 +36,19 @@ BUDGETS = {
 QUICK = ("warp_backward 512² bilinear", "warp_backward 512² trilinear")
 
 
-def _warp_row(filter_options):
+def _warp_inputs():
+    """The 512²×3 image and the perspective H of the warp rows."""
     import jax.numpy as jnp
-
-    import jaxtex
 
     image = jnp.asarray(common.random_image((512, 512, 3)))
     H = jnp.asarray(common.corners_homography(512, [[30, 15], [490, 55], [505, 495], [10, 450]]))
+    return image, H
+
+
+def _warp_row(filter_options):
+    import jaxtex
+
+    image, H = _warp_inputs()
     return functools.partial(jaxtex.warp_backward, image, H, (512, 512), **filter_options)
 
 
@@ -52,8 +58,7 @@ def _grad_row():
 
     import jaxtex
 
-    image = jnp.asarray(common.random_image((512, 512, 3)))
-    H = jnp.asarray(common.corners_homography(512, [[30, 15], [490, 55], [505, 495], [10, 450]]))
+    image, H = _warp_inputs()
     loss = jax.grad(lambda h: jnp.sum(jaxtex.warp_backward(image, h, (512, 512)) ** 2))
     return functools.partial(loss, H)
 
