@@ -3,6 +3,8 @@
 The refusals are trace-time checks, so these tests compile nothing.
 """
 
+import warnings
+
 import jax
 import jax.numpy as jnp
 import pytest
@@ -90,8 +92,6 @@ def test_an_empty_image_is_refused_naming_it():
 
 
 def test_a_channels_first_image_gets_a_warning_with_the_fix():
-    import warnings
-
     for shape in [(3, 8, 8), (3, 8, 12), (1, 6, 9), (4, 5, 5)]:
         with pytest.warns(UserWarning, match=r"looks channels-first.*jnp\.moveaxis\(image, 0, -1\)"):
             jax.eval_shape(lambda image: jaxtex.warp_backward(image, jnp.eye(3), (4, 4)), jnp.zeros(shape))
