@@ -316,6 +316,15 @@ def corners_homography(size: int, corners_to) -> np.ndarray:
     return np.array(jaxtex.quad_to_quad(jnp.asarray(src), jnp.asarray(corners_to, jnp.float32)))
 
 
+def homography_numpy(src, dst) -> np.ndarray:
+    """dst_from_src of 4 point pairs, H[2, 2] = 1, by numpy's solve of the 8×8 system (no jaxtex compile)."""
+    rows, rhs = [], []
+    for (x, y), (u, v) in zip(np.asarray(src, np.float64), np.asarray(dst, np.float64)):
+        rows += [[x, y, 1, 0, 0, 0, -u * x, -u * y], [0, 0, 0, x, y, 1, -v * x, -v * y]]
+        rhs += [u, v]
+    return np.append(np.linalg.solve(np.array(rows), np.array(rhs)), 1.0).reshape(3, 3)
+
+
 def warp_problem() -> tuple[np.ndarray, np.ndarray]:
     """The 1024²×3 float32 image and the perspective H of the warp and gradient benchmarks."""
     H = corners_homography(WARP_SIZE, WARP_CORNERS)

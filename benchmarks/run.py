@@ -11,8 +11,8 @@ that produced it. In order: the warps (1024²×3 and a 16×256²×3 batch
 against OpenCV, kornia, scikit-image), the gradients of the warp, the MIP
 chain, 10,000 quads and DLT problems → H, 1,000 homography fits, render
 time per effect, the cost of the anti-aliasing filters against bilinear,
-compile times, the first calls a new user waits for against their budgets
-(a fresh process per row), and peak memory of one warp. The accuracy
+the first calls a new user waits for against their budgets (a fresh
+process per row) and where their compile time goes, and peak memory of one warp. The accuracy
 table (`accuracy.md`, written by `accuracy.py`) is linked, and rerun only
 with `--accuracy`. A section that fails is reported in the page with its
 error, the others still run, and the exit status is 1.
@@ -46,7 +46,6 @@ SECTIONS = [
     ("Renders", "test_bench_render.py"),
     ("Anti-aliasing cost", "aa_cost.py"),
     ("Compile times", "compile_times.py"),
-    ("First calls against their budgets", "first_calls.py"),
 ]
 # memory.py rows: (filter, size[, max_anisotropy]), one process each.
 MEMORY = [("bilinear", "1024"), ("trilinear", "4096"), ("anisotropic", "4096", "8"), ("ewa", "4096", "8")]
