@@ -165,6 +165,29 @@ def test_rectify_corrects_a_photo_warped_by_a_known_homography(tmp_path, capsys)
     assert np.abs(found - expected).max() < 0.5
 
 
+def test_rectify_refine_corrects_corners_read_three_pixels_off(tmp_path, capsys):
+    flat, marks = _marked_flat((48, 64))
+    marks = marks / 2
+    h, w = flat.shape[:2]
+    dst = np.array([[15.0, 11.0], [90.0, 20.0], [85.0, 75.0], [9.0, 64.0]])
+    true = skimage.transform.ProjectiveTransform.from_estimate(output_corners((h, w)), dst)
+    photo = skimage.transform.warp(flat, true.inverse, output_shape=(85, 100), order=3)
+    iio.imwrite(tmp_path / "photo.png", (np.clip(photo, 0, 1) * 255).round().astype(np.uint8))
+    iio.imwrite(tmp_path / "flat.png", (flat * 255).round().astype(np.uint8))
+    off = dst + np.array([[3.0, -2.0], [-2.5, 3.0], [3.0, 2.5], [-3.0, -2.0]])  # clicked carelessly
+    corners = ",".join(f"{v:.2f}" for v in off.reshape(-1))
+    expected = np.array([_blob_centre(flat, m, radius=3) for m in marks])
+    errors = []
+    for refine in ([], ["--refine", str(tmp_path / "flat.png")]):
+        out = tmp_path / f"out{len(refine)}.png"
+        argv = ["rectify", str(tmp_path / "photo.png"), "--corners", corners, "--size", f"{w}x{h}"]
+        status, _, _ = run(capsys, *argv, "--filter", "bilinear", *refine, "--out", str(out), *NO_CACHE)
+        assert status == 0
+        found = np.array([_blob_centre(iio.imread(out) / 255, m, radius=3) for m in marks])
+        errors.append(np.abs(found - expected).max())
+    assert errors[0] > 1.0 and errors[1] < 0.5, errors
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
