@@ -1,7 +1,8 @@
-"""Rotations for the pose fits: the exponential map of SO(3) and the nearest rotation to a matrix.
+"""Rotations for the pose fits and cameras: the exponential map of SO(3), the nearest rotation to a matrix.
 
 An internal module (plain names, not re-exported by `jaxtex`); `rotation_exp`
-is tested on its own in `tests/test_surface_fit.py`.
+is tested on its own in `tests/test_surface_fit.py`, and against `cv2.Rodrigues` through
+`PinholeCamera.from_opencv` in `tests/test_camera.py`.
 """
 
 import jax.numpy as jnp

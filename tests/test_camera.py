@@ -9,6 +9,7 @@ jitted once here.
 
 import math
 
+import cv2
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -16,6 +17,7 @@ import pytest
 from helpers import (
     assert_dtype,
     assert_eager_matches_jit,
+    assert_grads_match_fd,
     assert_raises_wrong_shape,
     assert_vmap_matches_loop,
     numerical_grad,
@@ -294,11 +296,16 @@ def test_wrong_shapes_raise_naming_expected_and_actual(call, name, expected, act
 
 def test_look_at_refuses_a_view_along_up():
     # Regression: looking along `up` used to give a camera with a zero x axis, silently.
-    with pytest.raises(Exception, match="not parallel to the view direction"):
+    # Eagerly (concrete values) it is a ValueError raised at the caller, with the values.
+    with pytest.raises(ValueError, match=r"not parallel to the view direction; got eye=\[0\.0, 0\.0, 5\.0\]"):
         jaxtex.PinholeCamera.look_at([0.0, 0.0, 5.0], [0.0, 0.0, 0.0], (4, 6))
-    with pytest.raises(Exception, match="not parallel to the view direction"):
+    with pytest.raises(ValueError, match=r"target=\[1\.0, 2\.0, 3\.0\]"):
+        jaxtex.PinholeCamera.look_at([1.0, 2.0, 3.0], [1.0, 2.0, 3.0], (4, 6))
+    # Under a trace the values are known only at run time: equinox's run-time check.
+    with pytest.raises(Exception, match="not parallel to the view direction") as error:
         look = jax.jit(lambda e: jaxtex.PinholeCamera.look_at(e, [0.0, 0.0, 0.0], (4, 6)).world_from_camera)
         look(jnp.array([0.0, 0.0, 5.0]))
+    assert not isinstance(error.value, ValueError)  # the run-time tier, not the trace-time one
     # A tilted view with the same up is fine.
     camera = jaxtex.PinholeCamera.look_at([0.0, -1.0, 5.0], [0.0, 0.0, 0.0], (4, 6))
     assert bool(jnp.all(jnp.isfinite(camera.world_from_camera)))
@@ -312,3 +319,91 @@ def test_center_is_the_pose_translation_and_centre_is_its_deprecated_alias():
     with pytest.warns(DeprecationWarning, match=r"PinholeCamera\.centre.*PinholeCamera\.center"):
         old = camera.centre
     np.testing.assert_array_equal(old, camera.center)
+
+
+# --- K, OpenCV's pose and Rodrigues, a plane's homography ------------------------
+
+WORLD_POINTS = np.random.default_rng(3).normal(size=(N, 3)) + np.array([0.5, 0.3, 0.4])
+
+
+def test_k_and_camera_from_world_project_as_cv2_project_points():
+    K = np.asarray(CAMERA.K)
+    np.testing.assert_array_equal(K, [[CAMERA.focal[0], 0, CAMERA.principal[0]],
+                                      [0, CAMERA.focal[1], CAMERA.principal[1]], [0, 0, 1]])  # fmt: skip
+    pose = np.asarray(CAMERA.camera_from_world())
+    rvec, _ = cv2.Rodrigues(pose[:, :3])
+    expected, _ = cv2.projectPoints(WORLD_POINTS, rvec, pose[:, 3], K, None)
+    np.testing.assert_allclose(projects(CAMERA, WORLD_POINTS)[0], expected[:, 0], rtol=0, atol=1e-9)
+    # 4 × 4: the same rows over (0, 0, 0, 1), and the inverse of world_from_camera.
+    square = np.asarray(CAMERA.camera_from_world(homogeneous=True))
+    np.testing.assert_array_equal(square[:3], pose)
+    world_from_camera = np.vstack([np.asarray(CAMERA.world_from_camera), [0, 0, 0, 1]])
+    np.testing.assert_allclose(square @ world_from_camera, np.eye(4), atol=1e-12)
+
+
+def test_from_opencv_is_cv2s_rodrigues_and_projection():
+    rng = np.random.default_rng(4)
+    K = np.array([[300.0, 0, 160.2], [0, 310.0, 119.7], [0, 0, 1]])
+    tvec = np.array([0.1, -0.2, 6.0])
+    near_pi = np.array([math.pi - 1e-3, 0, 0])
+    for rvec in (rng.normal(size=3), 1e-9 * rng.normal(size=3), np.zeros(3), near_pi):
+        # OpenCV's (3, 1) shapes.
+        camera = jaxtex.PinholeCamera.from_opencv(K, rvec.reshape(3, 1), tvec.reshape(3, 1))
+        R, _ = cv2.Rodrigues(rvec)
+        np.testing.assert_allclose(camera.camera_from_world()[:, :3], R, atol=1e-12)
+        expected, _ = cv2.projectPoints(WORLD_POINTS, rvec, tvec, K, None)
+        np.testing.assert_allclose(projects(camera, WORLD_POINTS)[0], expected[:, 0], rtol=0, atol=1e-8)
+        np.testing.assert_allclose(camera.K, K, atol=0)
+    # from_pose is the same camera from (K, R, t); a round trip through camera_from_world.
+    pose = CAMERA.camera_from_world()
+    again = jaxtex.PinholeCamera.from_pose(CAMERA.K, pose[:, :3], pose[:, 3])
+    np.testing.assert_allclose(again.world_from_camera, CAMERA.world_from_camera, atol=1e-12)
+
+
+def test_from_opencv_eager_jit_vmap_and_gradients():
+    K = np.array([[300.0, 0, 160.0], [0, 300.0, 120.0], [0, 0, 1]])
+
+    def pixels(rvec, tvec):
+        camera = jaxtex.PinholeCamera.from_opencv(K, rvec, tvec)
+        return jax.vmap(lambda p: camera.project(p)[0])(jnp.asarray(WORLD_POINTS[:4]))
+
+    rvec, tvec = np.array([0.2, -0.1, 0.3]), np.array([0.1, 0.2, 7.0])
+    assert_eager_matches_jit(pixels, rvec, tvec, rtol=1e-12, atol=1e-9)
+    rvecs, tvecs = np.stack([rvec, 0 * rvec]), np.stack([tvec, tvec])
+    assert_vmap_matches_loop(pixels, rvecs, tvecs, rtol=1e-12, atol=1e-9)
+    weights = np.random.default_rng(5).normal(size=(4, 2))
+    loss = jax.jit(lambda r, t: jnp.sum(pixels(r, t) * weights))
+    assert_grads_match_fd(loss, rvec, tvec, rtol=1e-5, atol=1e-6)
+    assert_grads_match_fd(loss, np.zeros(3), tvec, rtol=1e-5, atol=1e-6)  # at rvec = 0, the Taylor branch
+
+
+def test_from_pose_refuses_skew_and_bad_shapes():
+    with pytest.raises(ValueError, match=r"no skew"):
+        jaxtex.PinholeCamera.from_pose([[300.0, 1.0, 160], [0, 300, 120], [0, 0, 1]], np.eye(3), np.zeros(3))
+    with pytest.raises(ValueError, match=r"`rvec` must have shape \(3,\)"):
+        jaxtex.PinholeCamera.from_opencv(np.eye(3), np.zeros(4), np.zeros(3))
+    bad_k = lambda: jaxtex.PinholeCamera.from_pose(np.eye(2), np.eye(3), np.zeros(3))  # noqa: E731
+    assert_raises_wrong_shape(bad_k, "K", "(3, 3)", "(2, 2)")
+
+
+def test_plane_homography_is_the_projection_of_the_plane():
+    plane = jaxtex.Plane(jnp.array([-1.0, 0.5, 0.0]), jnp.array([2.0, 0.0, 0.3]), jnp.array([0.0, 0.4, 1.5]))
+    uv = np.random.default_rng(6).uniform(0, 1, size=(N, 2))
+    H = jaxtex.plane_homography(CAMERA, plane)
+    points = jax.vmap(plane.point)(jnp.asarray(uv))
+    expected, front = projects(CAMERA, points)
+    mapped, valid = jaxtex.apply_homography(H, uv, return_valid=True)
+    np.testing.assert_allclose(mapped, expected, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(valid, front)  # oriented: w is the depth
+    # With a texture shape: texel pixels (x, y) ↦ uv ((x + ½)/w, (y + ½)/h) first.
+    texels = jaxtex.uv_to_pixel(uv, (5, 7))
+    H_texel = jaxtex.plane_homography(CAMERA, plane, texture_shape=(5, 7))
+    np.testing.assert_allclose(jaxtex.apply_homography(H_texel, texels), expected, rtol=0, atol=1e-9)
+    # A warp of the texture through it is the render of the plane (the oracle of test_render_oracles).
+    assert_eager_matches_jit(lambda c: jaxtex.plane_homography(c, plane), CAMERA, rtol=1e-12, atol=1e-12)
+    def loss(origin):
+        return jnp.sum(jaxtex.plane_homography(CAMERA, jaxtex.Plane(origin, plane.u_axis, plane.v_axis)))
+
+    assert_grads_match_fd(jax.jit(loss), np.asarray(plane.origin), rtol=1e-6, atol=1e-6)
+    with pytest.raises(TypeError, match=r"`plane` must be a jaxtex\.Plane"):
+        jaxtex.plane_homography(CAMERA, jaxtex.Sphere(jnp.zeros(3), 1.0))
