@@ -9,6 +9,7 @@ column-vector, named `dst_from_src`, and oriented.
 from ._alignment import AlignmentFit as AlignmentFit
 from ._alignment import align_images as align_images
 from ._camera import PinholeCamera as PinholeCamera
+from ._camera import plane_homography as plane_homography
 from ._colour import linear_to_srgb as linear_to_srgb
 from ._colour import srgb_to_linear as srgb_to_linear
 from ._coords import pixel_to_uv as pixel_to_uv
@@ -40,6 +41,19 @@ from ._fit import fit_homography as fit_homography
 from ._fit_result import FitResult as FitResult
 from ._footprint import mip_level as mip_level
 from ._footprint import uv_jacobian as uv_jacobian
+from ._images import add_channel_axis as add_channel_axis
+from ._images import channels_first as channels_first
+from ._images import channels_last as channels_last
+from ._images import image_to_float as image_to_float
+from ._images import image_to_uint as image_to_uint
+from ._images import squeeze_channel_axis as squeeze_channel_axis
+from ._interop import from_kornia_normalized as from_kornia_normalized
+from ._interop import from_opencv_warp as from_opencv_warp
+from ._interop import opencv_dsize as opencv_dsize
+from ._interop import shape_from_opencv_dsize as shape_from_opencv_dsize
+from ._interop import to_kornia_normalized as to_kornia_normalized
+from ._interop import to_opencv_warp as to_opencv_warp
+from ._interop import to_skimage_warp as to_skimage_warp
 from ._mipmap import MipMap as MipMap
 from ._mipmap import build_mipmap as build_mipmap
 from ._projective import apply_homography as apply_homography
