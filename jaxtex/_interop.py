@@ -10,7 +10,7 @@ pixel centres on the integers, and shapes are `(height, width)`. The peers:
   order and pixel centres; `output_shape = (height, width)`. Its
   `transform.warp` takes the inverse map: `to_skimage_warp`.
 - kornia, `normalize_homography(H, dsize_src, dsize_dst)`: H on coordinates
-  normalized to [−1, 1] (`align_corners=True`); `dsize = (height, width)`.
+  normalized to [−1, 1] (`align_corners`); `dsize = (height, width)`.
   `to_kornia_normalized`, `from_kornia_normalized`.
 
 Matrices and sizes only: nothing here imports torch, cv2 or skimage. Each
@@ -29,14 +29,12 @@ def _homography(name, H):
     return H.astype(float_dtype(H))
 
 
-def _shape(name, shape, *, at_least=1):
-    """`(height, width)` as two ints ≥ `at_least`, or a `ValueError` naming `name`."""
+def _shape(name, shape):
+    """Two positive ints, or a `ValueError` naming `name`."""
     if not isinstance(shape, (tuple, list)) or len(shape) != 2:
-        raise ValueError(f"`{name}` must be (height, width), got {shape!r}.")
-    height, width = (check_positive_int(name, n) for n in shape)
-    if min(height, width) < at_least:
-        raise ValueError(f"`{name}` must be at least {at_least} × {at_least} pixels, got {shape!r}.")
-    return height, width
+        raise ValueError(f"`{name}` must be a pair of positive ints, got {shape!r}.")
+    first, second = (check_positive_int(name, n) for n in shape)
+    return first, second
 
 
 def opencv_dsize(shape: tuple[int, int]) -> tuple[int, int]:
@@ -58,8 +56,9 @@ def to_opencv_warp(H: Float[ArrayLike, "3 3"], *, inverse_map: bool = False) -> 
     backward warp as jaxtex's with M = H = `dst_from_src`: the matrix passes
     unchanged. With `flags=cv2.WARP_INVERSE_MAP` OpenCV reads M as
     `src_from_dst`, dst(p) = src(M p): then M = H⁻¹ (`inverse_map=True`;
-    `jaxtex.invert_homography`, the adjugate, scaled so that M[2, 2] = 1
-    where possible). The size is `opencv_dsize(out_shape)`.
+    `jaxtex.invert_homography`: oriented, scaled so that M[2, 2] = ±1). The
+    size is `opencv_dsize(out_shape)`. (OpenCV rounds the source coordinates
+    to 1/32 px, `INTER_BITS`; jaxtex does not.)
     """
     H = _homography("H", H)
     return invert_homography(H) if inverse_map else H
@@ -87,44 +86,71 @@ def to_skimage_warp(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
     return invert_homography(_homography("H", H))
 
 
-def _normalization(shape, dtype):
-    """`norm_from_pixel` of kornia's `normal_transform_pixel`: x ↦ 2x/(W − 1) − 1, y ↦ 2y/(H − 1) − 1."""
-    height, width = shape
-    return jnp.array([[2 / (width - 1), 0, -1], [0, 2 / (height - 1), -1], [0, 0, 1]], dtype)
+def _axis_normalization(n, align_corners):
+    """(scale, shift) of one axis of n pixels: kornia's `normal_transform_pixel`."""
+    if not align_corners:
+        return 2 / n, (1 - n) / n  # pixel edges at ±1
+    if n == 1:
+        return 1.0, 0.0  # kornia's rule: a single pixel centre maps to 0, the matrix stays invertible
+    return 2 / (n - 1), -1.0  # pixel centres 0 and n − 1 at ±1
+
+
+def _normalization(name, shape, align_corners, dtype):
+    """`norm_from_pixel` of a `(height, width)` image: x ↦ s_x x + t_x, y ↦ s_y y + t_y."""
+    height, width = _shape(name, shape)
+    (sx, tx), (sy, ty) = (_axis_normalization(n, align_corners) for n in (width, height))
+    return jnp.array([[sx, 0, tx], [0, sy, ty], [0, 0, 1]], dtype)
+
+
+def _denormalization(name, shape, align_corners, dtype):
+    """`pixel_from_norm`, the inverse of `_normalization`, written out."""
+    height, width = _shape(name, shape)
+    (sx, tx), (sy, ty) = (_axis_normalization(n, align_corners) for n in (width, height))
+    return jnp.array([[1 / sx, 0, -tx / sx], [0, 1 / sy, -ty / sy], [0, 0, 1]], dtype)
 
 
 def to_kornia_normalized(
-    H: Float[ArrayLike, "3 3"], *, src_shape: tuple[int, int], dst_shape: tuple[int, int]
+    H: Float[ArrayLike, "3 3"],
+    *,
+    src_shape: tuple[int, int],
+    dst_shape: tuple[int, int],
+    align_corners: bool = True,
 ) -> Float[Array, "3 3"]:
-    """kornia's normalized homography of jaxtex's H: `N_dst H N_src⁻¹`.
+    """kornia's normalized homography of jaxtex's pixel H: `N_dst H N_src⁻¹`.
 
-    kornia's `normalize_homography(H, dsize_src, dsize_dst)` maps pixel
-    coordinates to [−1, 1] with the outer pixel *centres* at ±1
-    (`align_corners=True`): N = [[2/(W − 1), 0, −1], [0, 2/(H − 1), −1], [0, 0, 1]]
-    for a `(H, W)` image; its sizes are `(height, width)`, as jaxtex's. The
-    result goes to kornia's `homography_warp(..., normalized_homography=True)`
-    and equals `kornia.geometry.conversions.normalize_homography`. Images of
-    one pixel along an axis have no such normalization and are refused.
+    kornia's `normalize_homography(H, dsize_src, dsize_dst, align_corners)`
+    maps pixel coordinates to [−1, 1]: with `align_corners=True` (kornia's
+    default) the outer pixel *centres* go to ±1,
+    N = [[2/(W − 1), 0, −1], [0, 2/(H − 1), −1], [0, 0, 1]] for a `(H, W)`
+    image (an axis of one pixel: scale 1, shift 0, as kornia does); with
+    `align_corners=False` the outer pixel *edges* go to ±1, x ↦ (2x + 1)/W − 1.
+    Its sizes are `(height, width)`, as jaxtex's. kornia's
+    `homography_warp(image, src_homo_dst, dsize)` takes the normalized
+    `src_from_dst`: `to_kornia_normalized(invert_homography(H), src_shape=out_shape,
+    dst_shape=image_shape)`.
 
     **Arguments:**
     - `H`: `(3, 3)` jaxtex `dst_from_src` in pixels.
     - `src_shape`, `dst_shape`: `(height, width)` of the source and the destination.
+    - `align_corners`: kornia's option of the same name.
     """
     H = _homography("H", H)
-    src = _normalization(_shape("src_shape", src_shape, at_least=2), H.dtype)
-    dst = _normalization(_shape("dst_shape", dst_shape, at_least=2), H.dtype)
-    return dst @ H @ jnp.linalg.inv(src)
+    dst = _normalization("dst_shape", dst_shape, align_corners, H.dtype)
+    return dst @ H @ _denormalization("src_shape", src_shape, align_corners, H.dtype)
 
 
 def from_kornia_normalized(
-    H_normalized: Float[ArrayLike, "3 3"], *, src_shape: tuple[int, int], dst_shape: tuple[int, int]
+    H_normalized: Float[ArrayLike, "3 3"],
+    *,
+    src_shape: tuple[int, int],
+    dst_shape: tuple[int, int],
+    align_corners: bool = True,
 ) -> Float[Array, "3 3"]:
     """jaxtex's pixel H from kornia's normalized one: `N_dst⁻¹ H_normalized N_src`.
 
     The inverse of `to_kornia_normalized` and kornia's `denormalize_homography`
-    (same arguments and sizes `(height, width)`).
+    (same arguments, sizes `(height, width)`).
     """
     H_normalized = _homography("H_normalized", H_normalized)
-    src = _normalization(_shape("src_shape", src_shape, at_least=2), H_normalized.dtype)
-    dst = _normalization(_shape("dst_shape", dst_shape, at_least=2), H_normalized.dtype)
-    return jnp.linalg.inv(dst) @ H_normalized @ src
+    dst = _denormalization("dst_shape", dst_shape, align_corners, H_normalized.dtype)
+    return dst @ H_normalized @ _normalization("src_shape", src_shape, align_corners, H_normalized.dtype)
