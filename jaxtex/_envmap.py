@@ -6,11 +6,19 @@ the environment in the reflected view direction `reflect(d, n)`. Three
 parameterizations of the sphere of directions, each a uv map as elsewhere in
 jaxtex (uv ∈ [0, 1]², v growing with the image row):
 
-| map        | stored as      | uv of a direction                       | wrap                    |
-| ---------- | -------------- | --------------------------------------- | ----------------------- |
-| lat-long   | `(H, W, C)`    | u = φ/2π, v = θ/π (as `jaxtex.Sphere`)  | repeat in u, clamp in v |
-| cube map   | `(6, N, N, C)` | GL's major-axis face, (s, t) on it      | seamless across edges   |
-| sphere map | `(H, W, C)`    | GL's GL_SPHERE_MAP (s, 1 − t), eye space | clamp                   |
+| map        | stored as      | uv of a direction (default convention)             | wrap                    |
+| ---------- | -------------- | -------------------------------------------------- | ----------------------- |
+| lat-long   | `(H, W, C)`    | u = 1 − φ/2π, v = θ/π: a panorama seen from inside | repeat in u, clamp in v |
+| cube map   | `(6, N, N, C)` | GL's major-axis face of (x, z, y), (s, t) on it    | seamless across edges   |
+| sphere map | `(H, W, C)`    | GL's GL_SPHERE_MAP (s, 1 − t), eye space           | clamp                   |
+
+A map is seen from inside, so each reads the way it is published: an
+equirectangular panorama from an HDRI site (moving right in the image is
+turning right, row 0 the +z pole) and a cube map's six faces in GL's order
+(each face an upright, unmirrored view from the centre, GL's +Y face the sky)
+need no flip. The conventions of the texture of a sphere seen from outside
+(`convention="sphere"`, u = φ/2π as `jaxtex.Sphere.uv`) and of GL's own
+left-handed, y-up cube frame (`convention="gl"`) are options.
 
 Every lookup takes a `world_from_env` rotation (columns: the map's own x, y, z
 axes in world coordinates; default the identity), so a direction d in world
@@ -35,7 +43,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from ._checks import as_shaped, check_positive_int, float_dtype
+from ._checks import as_shaped, check_option, check_positive_int, float_dtype
 from ._compile import compile_once
 from ._coords import to_pixel, to_uv, uv_to_pixel
 from ._filters import AbstractFilter, Bilinear, Nearest, Trilinear, resolve_filter, sample_mipmap
@@ -176,30 +184,57 @@ def _lookup_by_direction(env, direction, d_direction, world_from_env, spec, uv_o
 # --- Lat-long (equirectangular) -----------------------------------------------------
 
 
-def _latlong_uv_one(d):
+# the lat-long conventions: a panorama seen from inside (the default), a sphere's texture seen from outside
+LATLONG_CONVENTIONS = ("panorama", "sphere")
+
+
+def _latlong_uv_one(d, convention="panorama"):
     # The formula of `Sphere.uv`, written for a direction: φ by arctan2 in
     # [0, 2π); θ by arctan2(ρ, z), not arccos(z/|d|), whose slope is
-    # infinite at the poles.
+    # infinite at the poles. Seen from inside, u runs the other way round.
     x, y, z = d[0], d[1], d[2]
     phi = safe_arctan2(y, x)
     theta = safe_arctan2(safe_norm(jnp.stack([x, y])), z)
-    return jnp.stack([jnp.where(phi < 0, phi + TWO_PI, phi) / TWO_PI, theta / math.pi])
+    u = jnp.where(phi < 0, phi + TWO_PI, phi) / TWO_PI
+    if convention == "panorama":
+        # 1 − u ∈ (0, 1]: the seam stays at φ = 0 (u = 1 ≡ 0 under repeat).
+        u = 1 - u
+    return jnp.stack([u, theta / math.pi])
+
+
+def _check_latlong_convention(convention):
+    check_option("convention", convention, LATLONG_CONVENTIONS)
+    return functools.partial(_latlong_uv_one, convention=convention)
 
 
 def latlong_uv(
-    direction: Float[ArrayLike, "*batch 3"], *, world_from_env: Float[ArrayLike, "3 3"] | None = None
+    direction: Float[ArrayLike, "*batch 3"],
+    *,
+    world_from_env: Float[ArrayLike, "3 3"] | None = None,
+    convention: str = "panorama",
 ) -> Float[Array, "*batch 2"]:
     """Lat-long (equirectangular) texture coordinates of a direction.
 
-    With (x, y, z) = world_from_envᵀ d:
+    With (x, y, z) = world_from_envᵀ d, φ = atan2(y, x) ∈ [0, 2π) the azimuth
+    about z from x and θ = atan2(√(x² + y²), z) the polar angle from +z:
 
-        u = φ / 2π,  φ = atan2(y, x) ∈ [0, 2π)  (azimuth about z, from x),
-        v = θ / π,   θ = atan2(√(x² + y²), z)  (polar angle from +z),
+        convention="panorama" (default):  u = 1 − φ / 2π,  v = θ / π,
+        convention="sphere":              u = φ / 2π,      v = θ / π.
 
-    exactly the convention of `jaxtex.Sphere(…, world_from_local=world_from_env).uv`,
-    so a lat-long texture on a sphere and an environment lookup agree. v = 0
-    is the +z pole (the top row), v grows downward; the seam u = 0 ≡ 1 is the
-    half-plane y = 0, x > 0. The zero vector gives uv = (0, 0).
+    `"panorama"` reads an equirectangular panorama as published, seen from
+    inside: a viewer at the centre with +z up who turns right (φ
+    decreasing) moves right in the image (u increasing), so a panorama from
+    an HDRI site needs no flip. `"sphere"` is the texture of a sphere seen
+    from outside, exactly `jaxtex.Sphere(…, world_from_local=world_from_env).uv`,
+    so a lat-long texture on a sphere and an environment lookup agree; it
+    equals `"panorama"` on the image mirrored left-right (`env[:, ::-1]`).
+    Blender's z-up equirectangular convention is u = ½ − φ/2π, the
+    panorama convention turned by π about z (`world_from_env =
+    diag(−1, −1, 1)`).
+
+    In both, v = 0 is the +z pole (the top row) and v grows downward; the
+    seam u = 0 ≡ 1 is the half-plane y = 0, x > 0. The zero vector gives
+    uv = (1, 0) (panorama) or (0, 0) (sphere).
 
     Finite values and gradients everywhere: at the poles the azimuth is 0
     with zero gradient, and across the seam u jumps by 1 (repeat it) while
@@ -208,11 +243,13 @@ def latlong_uv(
     **Arguments:**
     - `direction`: `(..., 3)`.
     - `world_from_env`: `(3, 3)` rotation, columns the map's axes in world coordinates.
+    - `convention`: `"panorama"` (seen from inside, the default) or `"sphere"` (seen from outside).
 
     **Returns:** `(..., 2)` uv.
     """
+    uv_one = _check_latlong_convention(convention)
     direction, _, world_from_env, _ = _check_directions(direction, None, world_from_env)
-    return _over_directions(_in_env(_latlong_uv_one, world_from_env), direction)
+    return _over_directions(_in_env(uv_one, world_from_env), direction)
 
 
 def _latlong_level0(image, uv, filter):
@@ -257,10 +294,12 @@ def sample_latlong(
     lod_bias: float | Float[ArrayLike, ""] | None = None,
     measure: str | None = None,
     axes: str | None = None,
+    convention: str = "panorama",
 ) -> Float[Array, "*batch C"]:
     """Look a lat-long (equirectangular) environment map up by direction.
 
-    The value at `latlong_uv(direction)` (u = φ/2π, v = θ/π, see there), with
+    The value at `latlong_uv(direction, convention=…)` (by default a
+    panorama seen from inside, u = 1 − φ/2π, v = θ/π; see there), with
     `repeat` wrap in u (continuous across the seam) and clamp-to-edge in v
     (for the wider filters — bicubic, anisotropic, EWA — the rows past a pole
     are the mirrored rows, GL's MIRRORED_REPEAT, which equals clamp-to-edge
@@ -273,7 +312,7 @@ def sample_latlong(
     there, anisotropic and EWA follow the thin footprint.
 
     **Arguments:**
-    - `env`: an `(H, W, C)` image, row 0 the +z pole; or a `jaxtex.MipMap` of
+    - `env`: an `(H, W, C)` image, row 0 the +z pole, as published; or a `jaxtex.MipMap` of
       one (a MipMap is re-packed with its mirrored rows on each MIP lookup,
       one copy of the pyramid; an image is built into a pyramid on each MIP
       lookup, so pass a MipMap when the map is reused).
@@ -284,10 +323,14 @@ def sample_latlong(
       0), or with `d_direction` `"nearest_mipmap"`, `"trilinear"`,
       `"anisotropic"`, `"ewa"`; `max_anisotropy`, `lod_bias`, `measure`,
       `axes`: its options, as in `jaxtex.sample_mipmap`.
+    - `convention`: `"panorama"` (default: an equirectangular panorama as
+      published, seen from inside) or `"sphere"` (a sphere's texture seen
+      from outside, as `jaxtex.Sphere.uv`), see `latlong_uv`.
 
     **Returns:** `(..., C)`; 0 where the direction is not finite.
     Differentiable in the map, the direction and its derivative.
     """
+    uv_one = _check_latlong_convention(convention)
     options = {"max_anisotropy": max_anisotropy, "lod_bias": lod_bias, "measure": measure, "axes": axes}
     spec = _env_filter(filter, d_direction, options)
 
@@ -297,7 +340,6 @@ def sample_latlong(
                              J.at[..., 1, :].multiply(0.5), filter=spec, wrap="repeat")  # fmt: skip
 
     level0 = functools.partial(_latlong_level0, filter=spec.name)
-    uv_one = _latlong_uv_one
     return _lookup_by_direction(env, direction, d_direction, world_from_env, spec, uv_one, level0, mip)
 
 
@@ -328,6 +370,26 @@ CUBE_FRAMES = np.array(
 )
 
 
+# The cube conventions. GL's cube frame is left-handed and y-up (its faces are
+# the views of a RenderMan-style camera, so +Z has +X on its right); jaxtex's
+# world is right-handed and z-up. "z_up" (the default) reads the world
+# direction (x, y, z) as GL's (x, z, y): one swap, which is the change of
+# handedness, puts GL's +Y face (a cube map's "top" or "sky") at world +z and
+# its side faces upright, each an unmirrored view from the centre (GL's +Z at
+# world +y, +X at world +x). "gl" applies GL's table to the direction as given.
+CUBE_CONVENTIONS = ("z_up", "gl")
+GL_FROM_Z_UP = np.array([[1, 0, 0], [0, 0, 1], [0, 1, 0]], np.float64)
+
+
+def _cube_frame(world_from_env, convention, dtype):
+    """The matrix M with r = Mᵀ d the direction in GL's cube frame (None: the identity)."""
+    check_option("convention", convention, CUBE_CONVENTIONS)
+    if convention == "gl":
+        return world_from_env
+    swap = jnp.asarray(GL_FROM_Z_UP, dtype)
+    return swap if world_from_env is None else world_from_env @ swap
+
+
 def _cube_face_uv_one(d):
     # Major axis: the largest |r_i|; ties go to x, then y (GL lets the
     # implementation choose, deterministically). The sign picks + or − face.
@@ -352,11 +414,25 @@ def _cube_direction(face: Int[Array, "*batch"], uv: Float[Array, "*batch 2"]) ->
 
 
 def cube_face_uv(
-    direction: Float[ArrayLike, "*batch 3"], *, world_from_env: Float[ArrayLike, "3 3"] | None = None
+    direction: Float[ArrayLike, "*batch 3"],
+    *,
+    world_from_env: Float[ArrayLike, "3 3"] | None = None,
+    convention: str = "z_up",
 ) -> tuple[Int[Array, "*batch"], Float[Array, "*batch 2"]]:
     """The cube-map face of a direction and the texture coordinates on it, as OpenGL defines them.
 
-    With r = world_from_envᵀ d, the face is the major axis direction, the
+    GL's cube frame is left-handed and y-up, jaxtex's world right-handed and
+    z-up. With (x, y, z) = world_from_envᵀ d, the direction in GL's frame is
+    r = (x, z, y) by default (`convention="z_up"`), or r = (x, y, z) with
+    `convention="gl"` (directions already in GL's cube frame). The one swap
+    is the change of handedness: GL's +Y face (a cube map's top) is the
+    world's +z, its side faces are upright, and each face is the unmirrored
+    view from the centre with +z up (GL's +X face looks along world +x, +Z
+    along +y, −X along −x, −Z along −y; +Y looks up with its top row towards
+    −y, −Y down with its top row towards +y): the six images a cube-map
+    export writes (posx, negx, posy, negy, posz, negz) read as they are.
+
+    The face is the major axis direction, the
     largest |r_i| with its sign (ties: x before y before z), numbered as GL's
     `TEXTURE_CUBE_MAP_POSITIVE_X + k`: 0 +X, 1 −X, 2 +Y, 3 −Y, 4 +Z, 5 −Z; and
 
@@ -368,17 +444,21 @@ def cube_face_uv(
     +Z (rx, −ry, rz), −Z (−rx, −ry, rz). GL's t indexes the rows in memory
     order, as jaxtex's v does, so a face stored as an ordinary top-down image
     needs no flip: on the four side faces row 0 looks up (+y), on +Y row 0
-    looks towards −z, on −Y towards +z. The zero vector gives (0, (½, ½)).
+    looks towards −z, on −Y towards +z (in GL's frame r). The zero vector
+    gives (0, (½, ½)).
 
     **Arguments:**
     - `direction`: `(..., 3)`, any length.
     - `world_from_env`: `(3, 3)` rotation of the cube (default identity).
+    - `convention`: `"z_up"` (default: GL's y is the world's z) or `"gl"` (GL's table on
+      `direction` as given).
 
     **Returns:** `(face, uv)`: int32 `(...)` and `(..., 2)`; uv ∈ [0, 1]²,
     differentiable (the face is piecewise constant).
     """
-    direction, _, world_from_env, _ = _check_directions(direction, None, world_from_env)
-    return _over_directions(_in_env(_cube_face_uv_one, world_from_env), direction)
+    direction, _, world_from_env, dtype = _check_directions(direction, None, world_from_env)
+    frame = _cube_frame(world_from_env, convention, dtype)
+    return _over_directions(_in_env(_cube_face_uv_one, frame), direction)
 
 
 def cube_from_function(
@@ -386,11 +466,13 @@ def cube_from_function(
     size: int,
     *,
     dtype: jnp.dtype = jnp.float32,
+    convention: str = "z_up",
 ) -> Float[Array, "6 size size C"]:
     """Cube-map faces `(6, size, size, C)` from a function of direction.
 
     `faces[k, i, j] = f(n̂)` with n̂ the unit direction of the centre of texel
-    (i, j) of face k (`cube_face_uv` inverted at uv = ((j + ½)/N, (i + ½)/N)).
+    (i, j) of face k (`cube_face_uv(…, convention=convention)` inverted at
+    uv = ((j + ½)/N, (i + ½)/N)), in world coordinates.
     `f` takes one unit direction `(3,)` and returns `(C,)` or a scalar (then C = 1);
     it is applied with `jax.vmap` under `jax.jit`.
 
@@ -398,8 +480,10 @@ def cube_from_function(
     - `f`: the function of direction.
     - `size`: N, texels per face side.
     - `dtype`: of the directions handed to `f` (default float32).
+    - `convention`: `"z_up"` (default) or `"gl"`, as in `cube_face_uv`.
     """
     size = check_positive_int("size", size)
+    check_option("convention", convention, CUBE_CONVENTIONS)
     # The texel centres' directions, in numpy float64 (whatever jax's x64 setting):
     # A + sc S + tc T with sc = 2u − 1 along the columns j, tc = 2v − 1 along the rows i.
     c = 2 * to_uv(np.arange(size), size) - 1
@@ -410,6 +494,8 @@ def cube_from_function(
         + c[None, :, None, None] * t[:, None, None, :]
     )
     directions = directions / np.linalg.norm(directions, axis=-1, keepdims=True)
+    if convention == "z_up":
+        directions = directions @ GL_FROM_Z_UP  # GL's r = (x, z, y) back to the world's (x, y, z)
     values = jax.jit(jax.vmap(f))(jnp.asarray(directions.reshape(-1, 3), dtype))
     if values.ndim == 1:
         values = values[:, None]
@@ -485,10 +571,13 @@ def sample_cube(
     filter: AbstractFilter | str = "bilinear",
     lod_bias: float | Float[ArrayLike, ""] | None = None,
     measure: str | None = None,
+    convention: str = "z_up",
 ) -> Float[Array, "*batch C"]:
     """Look a cube map up by direction, seamlessly across face edges.
 
-    The face and (s, t) on it are `cube_face_uv`'s (OpenGL's table). Filters:
+    The face and (s, t) on it are `cube_face_uv`'s (OpenGL's table, by
+    default on (x, z, y): GL's +Y face is the world's +z, each face an
+    upright, unmirrored view from the centre). Filters:
 
     - `"nearest"`: the texel of (s, t) on the selected face (GL: NEAREST
       clamps to the face's edge, so it has no seams to hide).
@@ -513,6 +602,8 @@ def sample_cube(
     - `filter`: `"nearest"`, `"bilinear"` or `"trilinear"` (or their specs,
       `jaxtex.Trilinear(lod_bias=…, measure=…)`); `lod_bias`, `measure`: the
       trilinear level's options, as in `jaxtex.mip_level`.
+    - `convention`: `"z_up"` (default) or `"gl"` (GL's table on the direction
+      as given), see `cube_face_uv`.
 
     **Returns:** `(..., C)`; 0 where the direction is not finite.
     Differentiable in the faces and the direction.
@@ -526,7 +617,7 @@ def sample_cube(
     )
     faces = faces.astype(dtype)
     direction, valid = _finite_directions(direction)
-    face_uv = _in_env(_cube_face_uv_one, world_from_env)
+    face_uv = _in_env(_cube_face_uv_one, _cube_frame(world_from_env, convention, dtype))
     if spec.uses_footprint:
         d_direction = jnp.where(valid[..., None, None], d_direction, 0)
         one = functools.partial(_cube_trilinear, _CubePyramid.of(faces), spec, face_uv)

@@ -1,10 +1,13 @@
 """Environment maps: reflect, lat-long, cube and sphere maps.
 
 Oracles: `jaxtex.Sphere`'s uv convention (lat-long maps are built from
-`Sphere.point`, not from the module under test); the GL spec's sc/tc/ma table
-written out literally; a mirror sphere traced in closed form with numpy; an
-orthographic mirror ball for the sphere map; the limits of the lookup on both
-sides of every cube edge and around every corner. Maps are small (8 × 16
+`Sphere.point`, not from the module under test, and mirrored left-right: a
+panorama is the sphere's texture seen from inside); the GL spec's sc/tc/ma
+table written out literally (the GL-frame tests pass `convention="gl"`; the
+default z-up frame is tested against cameras looking at each face); a
+mirror sphere traced in closed form with numpy; an orthographic mirror
+ball for the sphere map; the limits of the lookup on both sides of every
+cube edge and around every corner. Maps are small (8 × 16
 lat-long, 6 × 8 × 8 cube) except the one of the accuracy tests, and every
 jitted function is jitted once here.
 """
@@ -27,10 +30,13 @@ PinholeCamera, Sphere = jaxtex.PinholeCamera, jaxtex.Sphere
 
 OPTIONS = ("filter", "max_anisotropy")
 reflect = jax.jit(jaxtex.reflect)
-latlong_uv = jax.jit(jaxtex.latlong_uv)
-sample_latlong = jax.jit(jaxtex.sample_latlong, static_argnames=OPTIONS)
-cube_face_uv = jax.jit(jaxtex.cube_face_uv)
-sample_cube = jax.jit(jaxtex.sample_cube, static_argnames=("filter",))
+latlong_uv = jax.jit(jaxtex.latlong_uv, static_argnames=("convention",))
+sample_latlong = jax.jit(jaxtex.sample_latlong, static_argnames=OPTIONS + ("convention",))
+# The cube tests below check GL's own table, in GL's frame; `test_cube_default_*` the z-up default.
+cube_face_uv_z_up = jax.jit(jaxtex.cube_face_uv)
+sample_cube_z_up = jax.jit(jaxtex.sample_cube, static_argnames=("filter",))
+cube_face_uv = jax.jit(functools.partial(jaxtex.cube_face_uv, convention="gl"))
+sample_cube = jax.jit(functools.partial(jaxtex.sample_cube, convention="gl"), static_argnames=("filter",))
 spheremap_uv = jax.jit(jaxtex.spheremap_uv)
 sample_spheremap = jax.jit(jaxtex.sample_spheremap, static_argnames=OPTIONS)
 sample_mipmap = jax.jit(jaxtex.sample_mipmap, static_argnames=OPTIONS + ("wrap",))
@@ -49,9 +55,9 @@ def unit(v):
 
 
 def latlong_direction(uv):
-    """The unit direction at lat-long uv: φ = 2πu about z from x, θ = πv from +z."""
+    """The unit direction at panorama uv: φ = 2π(1 − u) about z from x, θ = πv from +z."""
     uv = np.asarray(uv, np.float64)
-    phi, theta = 2 * math.pi * uv[..., 0], math.pi * uv[..., 1]
+    phi, theta = 2 * math.pi * (1 - uv[..., 0]), math.pi * uv[..., 1]
     return np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=-1)
 
 
@@ -76,10 +82,14 @@ def g(d):
 
 
 def latlong_from_function(f, height, width):
-    """A lat-long map texel by texel through `Sphere.point` (the S-mapping, independent of _envmap)."""
+    """A lat-long panorama texel by texel through `Sphere.point` (the S-mapping, independent of _envmap).
+
+    The sphere's texture is seen from outside; the panorama, seen from inside,
+    is its mirror image: column j of the panorama is column W − 1 − j of the sphere's.
+    """
     j, i = np.meshgrid(np.arange(width), np.arange(height))
     uv = np.stack([(j + 0.5) / width, (i + 0.5) / height], axis=-1).reshape(-1, 2)
-    return np.asarray(f(SPHERE_POINT(jnp.asarray(uv)))).reshape(height, width, -1)
+    return np.asarray(f(SPHERE_POINT(jnp.asarray(uv)))).reshape(height, width, -1)[:, ::-1]
 
 
 def random_rotation(rng):
@@ -93,7 +103,7 @@ build_mipmap = jax.jit(jaxtex.build_mipmap)
 LL = RNG.normal(size=(8, 16, 3))  # H ≠ W, random: every texel distinct
 LL_MIP = build_mipmap(LL)
 G_LL = latlong_from_function(g, 32, 64)  # smooth, fine enough for accuracy checks
-FACES = np.asarray(jaxtex.cube_from_function(g, 8, dtype=jnp.float64))
+FACES = np.asarray(jaxtex.cube_from_function(g, 8, dtype=jnp.float64, convention="gl"))
 SPHERE_MAP = RNG.normal(size=(8, 12, 3))
 ROTATION = random_rotation(RNG)
 
@@ -170,18 +180,26 @@ SPECIAL_DIRS = np.array(
 
 def test_latlong_uv_is_the_spheres_uv():
     # Rotated and off-centre, on the seam and at the poles: uv of the sphere
-    # point centre + r·d̂ is latlong_uv(d) in the same frame.
+    # point centre + r·d̂ is latlong_uv(d, convention="sphere") in the same
+    # frame, and the panorama's u is 1 − u.
     centre = np.array([0.5, -1.0, 2.0])
     sphere = Sphere(jnp.asarray(centre), 2.0, jnp.asarray(ROTATION))
     dirs = np.concatenate([SPECIAL_DIRS[:-2], DIRS[:2]])  # the zero vector is no point of the sphere
     points = centre + 2.0 * unit(ROTATION @ dirs.T).T  # env-frame directions, in world coordinates
     expected = jax.jit(jax.vmap(sphere.uv))(jnp.asarray(points))
-    uv = latlong_uv(points - centre, world_from_env=ROTATION)
+    uv = latlong_uv(points - centre, world_from_env=ROTATION, convention="sphere")
     assert np.all(_circular(uv[:, 0], expected[:, 0]) < 1e-12)
     np.testing.assert_allclose(uv[:, 1], expected[:, 1], atol=1e-12)
+    panorama = latlong_uv(points - centre, world_from_env=ROTATION)
+    assert np.all(_circular(panorama[:, 0], 1 - expected[:, 0]) < 1e-12)
+    np.testing.assert_allclose(panorama[:, 1], expected[:, 1], atol=1e-12)
     # The unrotated poles and seam, by value.
-    uv = latlong_uv(np.array([[0, 0, 1.0], [0, 0, -1.0], [1, 0, 0.0], [0, 1, 0.0], [-1, 0, 0.0]]))
+    axes = np.array([[0, 0, 1.0], [0, 0, -1.0], [1, 0, 0.0], [0, 1, 0.0], [-1, 0, 0.0]])
+    uv = latlong_uv(axes, convention="sphere")
     np.testing.assert_allclose(uv, [[0, 0], [0, 1], [0, 0.5], [0.25, 0.5], [0.5, 0.5]], atol=1e-15)
+    # Seen from inside, +y (to the left of a viewer facing +x, z up) is at u = ¾, not ¼.
+    expected = [[1, 0], [1, 1], [1, 0.5], [0.75, 0.5], [0.5, 0.5]]
+    np.testing.assert_allclose(latlong_uv(axes), expected, atol=1e-15)
 
 
 def test_a_latlong_texture_on_the_sphere_is_the_environment_lookup():
@@ -194,7 +212,14 @@ def test_a_latlong_texture_on_the_sphere_is_the_environment_lookup():
     points = np.asarray(jax.jit(jax.vmap(sphere.point))(jnp.asarray(uv)))
     on_sphere = sample(LL, jax.jit(jax.vmap(sphere.uv))(points), filter="bilinear", wrap="repeat")
     np.testing.assert_allclose(
-        sample_latlong(LL, points - centre, world_from_env=ROTATION), on_sphere, rtol=0, atol=1e-12
+        sample_latlong(LL, points - centre, world_from_env=ROTATION, convention="sphere"),
+        on_sphere,
+        rtol=0,
+        atol=1e-12,
+    )
+    # The sphere convention is the panorama's on the mirrored image.
+    np.testing.assert_allclose(
+        sample_latlong(LL[:, ::-1], points - centre, world_from_env=ROTATION), on_sphere, rtol=0, atol=1e-12
     )
 
 
@@ -250,7 +275,7 @@ def test_latlong_seam_and_poles_by_value():
     # Nearest is the texel straight above the pole (row 0) for every azimuth.
     azimuth = np.linspace(0, 6, 7)
     near_pole = unit(np.stack([np.cos(azimuth), np.sin(azimuth), np.full(7, 1e3)], axis=-1))
-    cols = (np.floor(azimuth / (2 * math.pi) * w) % w).astype(int)  # nearest: floor(u·W)
+    cols = (np.floor((1 - azimuth / (2 * math.pi)) * w) % w).astype(int)  # nearest: floor(u·W), u = 1 − φ/2π
     out = in_chunks(lambda d: sample_latlong(LL, d, filter="nearest"), near_pole)
     np.testing.assert_allclose(out, LL[0, cols], atol=0)
 
@@ -494,7 +519,7 @@ def test_cube_trilinear():
     d, dd = jax.jit(jax.vmap(lambda p: (ray(p), jax.jacfwd(ray)(p))))(pixels)
     face, uv = cube_face_uv(d)
     assert np.all(np.asarray(face) == 4) and np.all(np.abs(np.asarray(uv) - 0.5) < 0.25)
-    uv, J = uv_jacobian(lambda p: jaxtex.cube_face_uv(ray(p))[1], pixels)
+    uv, J = uv_jacobian(lambda p: jaxtex.cube_face_uv(ray(p), convention="gl")[1], pixels)
     bias = 0.9
     lam = jaxtex.mip_level(J, (8, 8), lod_bias=bias)
     assert np.all((lam > 0.2) & (lam < 1.0)), lam
@@ -675,7 +700,7 @@ def test_gradients_in_the_maps_and_the_footprint():
     def lookups(ll, faces, spheremap):
         return (
             jaxtex.sample_latlong(ll, DIRS),
-            jaxtex.sample_cube(faces, DIRS),
+            jaxtex.sample_cube(faces, DIRS, convention="gl"),
             jaxtex.sample_spheremap(spheremap, DIRS),
         )
 
