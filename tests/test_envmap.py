@@ -529,6 +529,79 @@ def test_cube_trilinear():
     assert np.max(np.abs(out - sample_cube(FACES, d))) > 1e-3  # and it is not bilinear
 
 
+# The default, z-up cube frame: each face an upright, unmirrored view from the centre.
+# (look direction, up) of the camera that sees face k as it is stored.
+FACE_VIEWS = [
+    ([1.0, 0, 0], [0, 0, 1.0]),  # GL's +X: world +x
+    ([-1.0, 0, 0], [0, 0, 1.0]),  # −X: world −x
+    ([0, 0, 1.0], [0, -1.0, 0]),  # +Y, a cube map's top: the sky, its top row towards −y
+    ([0, 0, -1.0], [0, 1.0, 0]),  # −Y, the ground, its top row towards +y
+    ([0, 1.0, 0], [0, 0, 1.0]),  # +Z: world +y
+    ([0, -1.0, 0], [0, 0, 1.0]),  # −Z: world −y
+]
+
+
+def test_cube_default_faces_are_what_a_camera_at_the_centre_sees():
+    # A 90° pinhole camera of N × N pixels at the centre sees its pixel centres
+    # exactly at a face's texel centres (f = N/2, principal point (N − 1)/2):
+    # looking along each face's axis with the world's +z up (the side faces),
+    # the picture is the face image itself, not mirrored, not upside down. So
+    # a cube map exported as six camera views (posx … negz) reads as it is.
+    n = 8
+    faces = RNG.normal(size=(6, n, n, 2))
+    pixels = np.stack(np.meshgrid(np.arange(n), np.arange(n)), axis=-1).reshape(-1, 2).astype(np.float64)
+    for k, (look, up) in enumerate(FACE_VIEWS):
+        camera = PinholeCamera.look_at(np.zeros(3), np.array(look), (n, n), fov_y=90.0, up=np.array(up))
+        d = np.asarray(jax.vmap(lambda p: camera.ray(p)[1])(jnp.asarray(pixels)))
+        face, _ = in_chunks(cube_face_uv_z_up, d)
+        np.testing.assert_array_equal(face, k)
+        seen = in_chunks(lambda d: sample_cube_z_up(faces, d, filter="nearest"), d).reshape(n, n, 2)
+        np.testing.assert_array_equal(seen, faces[k])
+    # The top face is the sky: cube_from_function of the height z is positive on it.
+    heights = np.asarray(jaxtex.cube_from_function(lambda d: d[2], 4))
+    assert np.all(heights[2] > 0) and np.all(heights[3] < 0)
+    assert np.all(heights[[0, 1, 4, 5], :2] > 0) and np.all(heights[[0, 1, 4, 5], 2:] < 0)  # top rows up
+
+
+def test_cube_default_is_gls_table_on_x_z_y():
+    swapped = DIRS[:, [0, 2, 1]]
+    for ours, gl in zip(cube_face_uv_z_up(DIRS), cube_face_uv(swapped)):
+        np.testing.assert_array_equal(ours, gl)
+    rotated = jaxtex.cube_face_uv(DIRS, world_from_env=ROTATION)
+    for ours, gl in zip(rotated, cube_face_uv((DIRS @ ROTATION)[:, [0, 2, 1]])):
+        np.testing.assert_allclose(ours, gl, atol=1e-12)
+    # cube_from_function and sample_cube agree in it: texel centres read their texel.
+    faces = np.asarray(jaxtex.cube_from_function(g, 4, dtype=jnp.float64))
+    k, i, j = (a.ravel() for a in np.meshgrid(np.arange(6), np.arange(4), np.arange(4), indexing="ij"))
+    gl_centres = unit(np.asarray(cube_direction(k, np.stack([(j + 0.5) / 4, (i + 0.5) / 4], axis=-1))))
+    centres = gl_centres[:, [0, 2, 1]]  # GL's r = (x, z, y) back to the world
+    np.testing.assert_allclose(faces.reshape(-1, 3), g(centres), atol=1e-12)
+    out = in_chunks(lambda d: sample_cube_z_up(faces, d), centres)
+    np.testing.assert_allclose(out, faces.reshape(-1, 3), atol=1e-12)
+
+
+def test_panorama_reads_unmirrored_and_upright():
+    # A viewer at the centre looking horizontally (z up) sees the panorama as
+    # published: u grows to the right of the picture, the top rows are above.
+    # The camera looks along −x (u = ½, away from the seam).
+    camera = PinholeCamera.look_at(np.zeros(3), np.array([-1.0, 0, 0]), (5, 7), fov_y=60.0)
+    pixels = np.stack(np.meshgrid(np.arange(7.0), np.arange(5.0)), axis=-1).reshape(-1, 2)
+    d = np.asarray(jax.vmap(lambda p: camera.ray(p)[1])(jnp.asarray(pixels)))
+    uv = np.asarray(latlong_uv(d)).reshape(5, 7, 2)
+    assert np.all(np.diff(uv[..., 0], axis=1) > 0) and np.all(np.diff(uv[..., 1], axis=0) > 0)
+    sphere = np.asarray(latlong_uv(d, convention="sphere")).reshape(5, 7, 2)
+    assert np.all(np.diff(sphere[..., 0], axis=1) < 0)  # the texture seen from outside reads mirrored
+
+
+def test_unknown_conventions_are_refused():
+    with pytest.raises(ValueError, match=r"Unknown convention='inside'; supported: 'panorama', 'sphere'"):
+        jaxtex.latlong_uv(np.ones(3), convention="inside")
+    with pytest.raises(ValueError, match=r"Unknown convention='y_up'; supported: 'z_up', 'gl'"):
+        jaxtex.sample_cube(FACES, np.ones(3), convention="y_up")
+    with pytest.raises(ValueError, match=r"Unknown convention='sphere'"):
+        jaxtex.cube_from_function(g, 2, convention="sphere")
+
+
 # --- Sphere maps --------------------------------------------------------------------
 
 
