@@ -618,14 +618,17 @@ def sample_cube(
     faces = faces.astype(dtype)
     direction, valid = _finite_directions(direction)
     face_uv = _in_env(_cube_face_uv_one, _cube_frame(world_from_env, convention, dtype))
-    if spec.uses_footprint:
-        d_direction = jnp.where(valid[..., None, None], d_direction, 0)
-        one = functools.partial(_cube_trilinear, _CubePyramid.of(faces), spec, face_uv)
-        value = _over_directions(one, direction, d_direction)
-    else:
-        one = functools.partial(_cube_level0, faces, spec.name, face_uv)
-        value = _over_directions(one, direction)
+    value = _cube_lookup(faces, spec, face_uv, direction, d_direction, valid)
     return jnp.where(valid[..., None], value, 0)
+
+
+def _cube_lookup(faces, spec, face_uv, direction, d_direction, valid):
+    """Each direction's value: nearest or seamless bilinear, or seamless trilinear at its footprint."""
+    if not spec.uses_footprint:
+        return _over_directions(functools.partial(_cube_level0, faces, spec.name, face_uv), direction)
+    d_direction = jnp.where(valid[..., None, None], d_direction, 0)
+    one = functools.partial(_cube_trilinear, _CubePyramid.of(faces), spec, face_uv)
+    return _over_directions(one, direction, d_direction)
 
 
 def _cube_level0(faces, filter, face_uv, d):
