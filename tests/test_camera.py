@@ -368,13 +368,19 @@ def test_from_opencv_eager_jit_vmap_and_gradients():
         return jax.vmap(lambda p: camera.project(p)[0])(jnp.asarray(WORLD_POINTS[:4]))
 
     rvec, tvec = np.array([0.2, -0.1, 0.3]), np.array([0.1, 0.2, 7.0])
-    assert_eager_matches_jit(pixels, rvec, tvec, rtol=1e-12, atol=1e-9)
+    jitted = jax.jit(pixels)  # one program for the jit, vmap and loop runs
+    assert_eager_matches_jit(jitted, rvec, tvec, rtol=1e-12, atol=1e-9)
     rvecs, tvecs = np.stack([rvec, 0 * rvec]), np.stack([tvec, tvec])
-    assert_vmap_matches_loop(pixels, rvecs, tvecs, rtol=1e-12, atol=1e-9)
+    assert_vmap_matches_loop(jitted, rvecs, tvecs, rtol=1e-12, atol=1e-9)
     weights = np.random.default_rng(5).normal(size=(4, 2))
-    loss = jax.jit(lambda r, t: jnp.sum(pixels(r, t) * weights))
-    assert_grads_match_fd(loss, rvec, tvec, rtol=1e-5, atol=1e-6)
-    assert_grads_match_fd(loss, np.zeros(3), tvec, rtol=1e-5, atol=1e-6)  # at rvec = 0, the Taylor branch
+
+    def loss(r, t):
+        return jnp.sum(pixels(r, t) * weights)
+
+    grad = jax.jit(jax.grad(loss, argnums=(0, 1)))
+    assert_grads_match_fd(jax.jit(loss), rvec, tvec, grad=grad, rtol=1e-5, atol=1e-6)
+    # At rvec = 0, Rodrigues' Taylor branch.
+    assert_grads_match_fd(jax.jit(loss), np.zeros(3), tvec, grad=grad, rtol=1e-5, atol=1e-6)
 
 
 def test_from_pose_refuses_skew_and_bad_shapes():
@@ -404,6 +410,7 @@ def test_plane_homography_is_the_projection_of_the_plane():
     def loss(origin):
         return jnp.sum(jaxtex.plane_homography(CAMERA, jaxtex.Plane(origin, plane.u_axis, plane.v_axis)))
 
-    assert_grads_match_fd(jax.jit(loss), np.asarray(plane.origin), rtol=1e-6, atol=1e-6)
+    grad = jax.jit(jax.grad(loss, argnums=(0,)))
+    assert_grads_match_fd(jax.jit(loss), np.asarray(plane.origin), grad=grad, rtol=1e-6, atol=1e-6)
     with pytest.raises(TypeError, match=r"`plane` must be a jaxtex\.Plane"):
         jaxtex.plane_homography(CAMERA, jaxtex.Sphere(jnp.zeros(3), 1.0))

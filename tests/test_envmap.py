@@ -531,6 +531,7 @@ def test_cube_trilinear():
 
 # The default, z-up cube frame: each face an upright, unmirrored view from the centre.
 # (look direction, up) of the camera that sees face k as it is stored.
+RAYS = jax.jit(jax.vmap(lambda camera, p: camera.ray(p)[1], in_axes=(None, 0)))  # camera → ray directions
 FACE_VIEWS = [
     ([1.0, 0, 0], [0, 0, 1.0]),  # GL's +X: world +x
     ([-1.0, 0, 0], [0, 0, 1.0]),  # −X: world −x
@@ -552,7 +553,7 @@ def test_cube_default_faces_are_what_a_camera_at_the_centre_sees():
     pixels = np.stack(np.meshgrid(np.arange(n), np.arange(n)), axis=-1).reshape(-1, 2).astype(np.float64)
     for k, (look, up) in enumerate(FACE_VIEWS):
         camera = PinholeCamera.look_at(np.zeros(3), np.array(look), (n, n), fov_y=90.0, up=np.array(up))
-        d = np.asarray(jax.vmap(lambda p: camera.ray(p)[1])(jnp.asarray(pixels)))
+        d = np.asarray(RAYS(camera, pixels))
         face, _ = in_chunks(cube_face_uv_z_up, d)
         np.testing.assert_array_equal(face, k)
         seen = in_chunks(lambda d: sample_cube_z_up(faces, d, filter="nearest"), d).reshape(n, n, 2)
@@ -567,17 +568,15 @@ def test_cube_default_is_gls_table_on_x_z_y():
     swapped = DIRS[:, [0, 2, 1]]
     for ours, gl in zip(cube_face_uv_z_up(DIRS), cube_face_uv(swapped)):
         np.testing.assert_array_equal(ours, gl)
-    rotated = jaxtex.cube_face_uv(DIRS, world_from_env=ROTATION)
+    rotated = cube_face_uv_z_up(DIRS, world_from_env=ROTATION)
     for ours, gl in zip(rotated, cube_face_uv((DIRS @ ROTATION)[:, [0, 2, 1]])):
         np.testing.assert_allclose(ours, gl, atol=1e-12)
-    # cube_from_function and sample_cube agree in it: texel centres read their texel.
-    faces = np.asarray(jaxtex.cube_from_function(g, 4, dtype=jnp.float64))
-    k, i, j = (a.ravel() for a in np.meshgrid(np.arange(6), np.arange(4), np.arange(4), indexing="ij"))
-    gl_centres = unit(np.asarray(cube_direction(k, np.stack([(j + 0.5) / 4, (i + 0.5) / 4], axis=-1))))
-    centres = gl_centres[:, [0, 2, 1]]  # GL's r = (x, z, y) back to the world
-    np.testing.assert_allclose(faces.reshape(-1, 3), g(centres), atol=1e-12)
-    out = in_chunks(lambda d: sample_cube_z_up(faces, d), centres)
-    np.testing.assert_allclose(out, faces.reshape(-1, 3), atol=1e-12)
+    np.testing.assert_allclose(sample_cube_z_up(FACES, DIRS), sample_cube(FACES, swapped), atol=1e-15)
+    # cube_from_function's texel centres are the same directions: f(x, y, z) in z-up is f(x, z, y) in GL's.
+    ours = jaxtex.cube_from_function(g, 2, dtype=jnp.float64)
+    swap = jnp.array([0, 2, 1])
+    gl = jaxtex.cube_from_function(lambda d: g(d[swap]), 2, dtype=jnp.float64, convention="gl")
+    np.testing.assert_allclose(ours, gl, atol=1e-15)
 
 
 def test_panorama_reads_unmirrored_and_upright():
@@ -586,7 +585,7 @@ def test_panorama_reads_unmirrored_and_upright():
     # The camera looks along −x (u = ½, away from the seam).
     camera = PinholeCamera.look_at(np.zeros(3), np.array([-1.0, 0, 0]), (5, 7), fov_y=60.0)
     pixels = np.stack(np.meshgrid(np.arange(7.0), np.arange(5.0)), axis=-1).reshape(-1, 2)
-    d = np.asarray(jax.vmap(lambda p: camera.ray(p)[1])(jnp.asarray(pixels)))
+    d = np.asarray(RAYS(camera, pixels))
     uv = np.asarray(latlong_uv(d)).reshape(5, 7, 2)
     assert np.all(np.diff(uv[..., 0], axis=1) > 0) and np.all(np.diff(uv[..., 1], axis=0) > 0)
     sphere = np.asarray(latlong_uv(d, convention="sphere")).reshape(5, 7, 2)

@@ -78,15 +78,16 @@ def test_eager_jit_vmap_and_gradients():
         chw = jaxtex.channels_first(jaxtex.image_to_float(q, dtype=jnp.float64))
         return jaxtex.channels_last(chw), jaxtex.add_channel_axis(image[..., 0])
 
-    assert_eager_matches_jit(everything, images[0], rtol=0, atol=0)
-    assert_vmap_matches_loop(everything, images, rtol=0, atol=0)
+    jitted = jax.jit(everything)
+    assert_eager_matches_jit(jitted, images[0], rtol=0, atol=0)
+    assert_vmap_matches_loop(jitted, images, rtol=0, atol=0)
     # The reshapes are differentiable (the integer conversions are not).
     weights = rng.normal(size=(2, 4, 5))  # (C, H, W)
 
     def loss(image):
         return jnp.sum(jaxtex.squeeze_channel_axis(jaxtex.channels_first(image)[..., None]) * weights)
 
-    assert_grads_match_fd(jax.jit(loss), images[0])
+    assert_grads_match_fd(jax.jit(loss), images[0], grad=jax.jit(jax.grad(loss, argnums=(0,))))
 
 
 @pytest.mark.parametrize(

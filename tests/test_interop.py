@@ -129,14 +129,15 @@ def everything(H):
 
 
 def test_eager_jit_vmap_and_gradients():
-    assert_eager_matches_jit(everything, H, rtol=1e-12, atol=1e-12)
-    assert_vmap_matches_loop(everything, np.stack([H, H + 0.01]), rtol=1e-12, atol=1e-12)
+    jitted = jax.jit(everything)
+    assert_eager_matches_jit(jitted, H, rtol=1e-12, atol=1e-12)
+    assert_vmap_matches_loop(jitted, np.stack([H, H + 0.01]), rtol=1e-12, atol=1e-12)
     weights = RNG.normal(size=(5, 3, 3))
 
     def loss(H):
         return sum(jnp.sum(w * m) for w, m in zip(weights, everything(H)))
 
-    assert_grads_match_fd(jax.jit(loss), H, rtol=1e-6, atol=1e-6)
+    assert_grads_match_fd(jax.jit(loss), H, grad=jax.jit(jax.grad(loss, argnums=(0,))), rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.parametrize(
