@@ -354,6 +354,10 @@ def test_from_opencv_is_cv2s_rodrigues_and_projection():
         expected, _ = cv2.projectPoints(WORLD_POINTS, rvec, tvec, K, None)
         np.testing.assert_allclose(projects(camera, WORLD_POINTS)[0], expected[:, 0], rtol=0, atol=1e-8)
         np.testing.assert_allclose(camera.K, K, atol=0)
+    # float32 in, float32 out, under x64.
+    f32 = np.float32
+    camera = jaxtex.PinholeCamera.from_opencv(K.astype(f32), np.ones(3, f32), np.ones(3, f32))
+    assert_dtype((camera, camera.K, camera.camera_from_world(homogeneous=True)), np.float32)
     # from_pose is the same camera from (K, R, t); a round trip through camera_from_world.
     pose = CAMERA.camera_from_world()
     again = jaxtex.PinholeCamera.from_pose(CAMERA.K, pose[:, :3], pose[:, 3])
@@ -412,5 +416,13 @@ def test_plane_homography_is_the_projection_of_the_plane():
 
     grad = jax.jit(jax.grad(loss, argnums=(0,)))
     assert_grads_match_fd(jax.jit(loss), np.asarray(plane.origin), grad=grad, rtol=1e-6, atol=1e-6)
+    # A batch of planes (vmap) is the loop over them.
+    origins = np.asarray(plane.origin) + np.arange(3)[:, None] * np.array([0.1, -0.2, 0.05])
+    assert_vmap_matches_loop(
+        jax.jit(lambda o: jaxtex.plane_homography(CAMERA, jaxtex.Plane(o, plane.u_axis, plane.v_axis))),
+        origins,
+        rtol=1e-12,
+        atol=1e-12,
+    )
     with pytest.raises(TypeError, match=r"`plane` must be a jaxtex\.Plane"):
         jaxtex.plane_homography(CAMERA, jaxtex.Sphere(jnp.zeros(3), 1.0))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import skimage
 import torch
-from helpers import assert_eager_matches_jit, assert_grads_match_fd, assert_vmap_matches_loop
+from helpers import assert_dtype, assert_eager_matches_jit, assert_grads_match_fd, assert_vmap_matches_loop
 from kornia.geometry.conversions import denormalize_homography, normalize_homography
 from kornia.geometry.transform import homography_warp
 
@@ -137,6 +137,7 @@ def test_eager_jit_vmap_and_gradients():
     def loss(H):
         return sum(jnp.sum(w * m) for w, m in zip(weights, everything(H)))
 
+    assert_dtype(jitted(H.astype(np.float32)), np.float32)  # float32 stays float32 under x64
     assert_grads_match_fd(jax.jit(loss), H, grad=jax.jit(jax.grad(loss, argnums=(0,))), rtol=1e-6, atol=1e-6)
 
 
