@@ -33,7 +33,7 @@ def sky(height: int = 64, width: int = 128):
     """A lat-long environment: blue sky above, a checkered floor below, a bright sun."""
     v, u = np.mgrid[0:height, 0:width]
     theta = (v + 0.5) / height * np.pi
-    phi = (u + 0.5) / width * 2 * np.pi
+    phi = (1 - (u + 0.5) / width) * 2 * np.pi  # a panorama: φ decreases to the right
     up = np.cos(theta)[..., None]
     sky_colour = np.array([0.35, 0.55, 0.95]) * (0.6 + 0.4 * up) + 0.2
     floor = 0.25 + 0.5 * ((np.floor(phi * 4 / np.pi) + np.floor(theta * 8 / np.pi)) % 2)[..., None]

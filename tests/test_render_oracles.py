@@ -71,12 +71,12 @@ def hit_sphere(origin, d, center, radius):
 def latlong_uv(d):
     """`jaxtex.latlong_uv`'s documented formula.
 
-    u = φ/2π, φ = atan2(y, x) ∈ [0, 2π);  v = θ/π, θ = atan2(√(x² + y²), z).
+    u = 1 − φ/2π, φ = atan2(y, x) ∈ [0, 2π) (a panorama seen from inside);  v = θ/π, θ = atan2(√(x² + y²), z).
     """
     x, y, z = d[..., 0], d[..., 1], d[..., 2]
     phi = np.mod(np.arctan2(y, x), 2 * np.pi)
     theta = np.arctan2(np.hypot(x, y), z)
-    return np.stack([phi / (2 * np.pi), theta / np.pi], -1)
+    return np.stack([1 - phi / (2 * np.pi), theta / np.pi], -1)
 
 
 def bilinear_latlong(env, uv):

@@ -167,7 +167,7 @@ def _sky(height: int = 64, width: int = 128) -> jnp.ndarray:
     """A lat-long sky: blue above the horizon, a checkered ground below, a bright sun."""
     v, u = np.mgrid[0:height, 0:width]
     theta = (v + 0.5) / height * np.pi
-    phi = (u + 0.5) / width * 2 * np.pi
+    phi = (1 - (u + 0.5) / width) * 2 * np.pi  # a panorama: φ decreases to the right
     up = np.cos(theta)[..., None]
     sky = np.array([0.35, 0.55, 0.95]) * (0.6 + 0.4 * up) + 0.2
     ground = 0.25 + 0.5 * ((np.floor(phi * 4 / np.pi) + np.floor(theta * 8 / np.pi)) % 2)[..., None]
