@@ -22,6 +22,7 @@ import math
 
 import equinox as eqx
 import imageio.v3 as iio
+import jax
 import jax.numpy as jnp
 import numpy as np
 import skimage.data
@@ -139,7 +140,9 @@ def main() -> None:
     texture = label()
     lights = (jaxtex.PointLight([3.0, -5.0, 4.0], [0.8, 0.8, 0.8]),)
     background = jnp.array([0.55, 0.6, 0.65])
-    render = eqx.filter_jit(
+    # One program for the three cans: their numbers as float32 arrays, so neither a Python float
+    # (static to filter_jit) nor a weakly typed array (another cache key) compiles it again.
+    render_can = eqx.filter_jit(
         lambda can: jaxtex.render(
             jaxtex.Scene(
                 CAMERA,
@@ -152,6 +155,10 @@ def main() -> None:
             supersample=2,
         )
     )
+
+    def render(can):
+        return render_can(jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), can))
+
     photo = np.asarray(render(TRUTH))
 
     def blended(can):

@@ -17,6 +17,8 @@ import imageio.v3 as iio
 import pytest
 
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
+# The README's and the site's reduced copies of the pictures (docs/gallery/regenerate.py).
+GALLERY = EXAMPLES.parent / "docs" / "gallery"
 
 # script → (extra arguments, pictures it writes, a word its report must contain)
 CASES = {
@@ -41,6 +43,11 @@ def command(name, workdir):
     return [sys.executable, str(EXAMPLES / f"{name}.py"), *where, *cache, *extra], None
 
 
+def gallery_file(name, picture):
+    """The gallery's copy of example `name`'s `picture`: named after the script, or as the script names it."""
+    return GALLERY / (picture if name == "shading_gallery" else f"{name}.png")
+
+
 def marked(name):
     return pytest.param(name, marks=pytest.mark.background.with_args(functools.partial(command, name)))
 
@@ -55,3 +62,10 @@ def test_example_runs_and_writes_its_pictures(name, request):
         image = iio.imread(done.workdir / picture)
         assert image.ndim == 3 and image.shape[0] >= 32 and image.shape[1] >= 32, (picture, image.shape)
         assert image.std() > 0, f"{picture} is blank"
+        # The committed copy shows the same layout: a picture that changed shape needs regenerating.
+        copy = iio.imread(gallery_file(name, picture))
+        ratio, copy_ratio = image.shape[1] / image.shape[0], copy.shape[1] / copy.shape[0]
+        assert abs(copy_ratio / ratio - 1) < 0.02, (
+            f"{gallery_file(name, picture)} is {copy.shape}, {picture} is {image.shape}: "
+            "rerun docs/gallery/regenerate.py"
+        )
