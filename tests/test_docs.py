@@ -37,7 +37,7 @@ BLOCK = re.compile(r"```python\n(.*?)```", flags=re.S)
 # What a page's script reads from sys.argv, per page: docs/scaling.md's first_call.py takes the cache
 # folder, "off" for none.
 ARGV = {"scaling.md": ["first_call.py", "off"]}
-# Settings a page may change for its reader's program, restored after it so the test process is unchanged.
+# Settings a block may change for its reader's program, restored after it so the test process is unchanged.
 SETTINGS = (
     "jax_compilation_cache_dir",
     "jax_persistent_cache_min_compile_time_secs",
@@ -71,8 +71,10 @@ def restored_settings(argv):
 def run_page(path: pathlib.Path, argv=("page",)) -> int:
     blocks = BLOCK.findall(path.read_text())
     namespace: dict = {"__name__": "__docs__"}
-    with restored_settings(list(argv)):
-        for block in blocks:
+    for block in blocks:
+        # Restored after each block: a block that turns the compilation cache on for its reader
+        # (docs/scaling.md) must not send the next block's compiles to its example folder.
+        with restored_settings(list(argv)):
             exec(compile(block, str(path), "exec"), namespace)
     return len(blocks)
 
