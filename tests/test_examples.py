@@ -3,9 +3,10 @@
 Each runs in a fresh interpreter, as a user runs it (`python examples/X.py
 --out FILE`), writing into a temporary folder; the pictures are read back
 with imageio (installed with scikit-image) to check they are images of the
-layout the script describes. 80–170 s of compiling in all on this machine,
-mostly the fitting examples', so the scripts run beside the other tests
-(`tests/background.py`).
+layout the script describes, and that the reduced copy of each in
+docs/gallery/ (shown by the README and the site) has that layout too.
+80–170 s of compiling in all on this machine, mostly the fitting
+examples', so the scripts run beside the other tests (`tests/background.py`).
 """
 
 import functools
