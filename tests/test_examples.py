@@ -3,9 +3,10 @@
 Each runs in a fresh interpreter, as a user runs it (`python examples/X.py
 --out FILE`), writing into a temporary folder; the pictures are read back
 with imageio (installed with scikit-image) to check they are images of the
-layout the script describes. 80–170 s of compiling in all on this machine,
-mostly the fitting examples', so the scripts run beside the other tests
-(`tests/background.py`).
+layout the script describes, and that the reduced copy of each in
+docs/gallery/ (shown by the README and the site) has that layout too.
+80–170 s of compiling in all on this machine, mostly the fitting
+examples', so the scripts run beside the other tests (`tests/background.py`).
 """
 
 import functools
@@ -17,6 +18,8 @@ import imageio.v3 as iio
 import pytest
 
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
+# The README's and the site's reduced copies of the pictures (docs/gallery/regenerate.py).
+GALLERY = EXAMPLES.parent / "docs" / "gallery"
 
 # script → (extra arguments, pictures it writes, a word its report must contain)
 CASES = {
@@ -41,6 +44,11 @@ def command(name, workdir):
     return [sys.executable, str(EXAMPLES / f"{name}.py"), *where, *cache, *extra], None
 
 
+def gallery_file(name, picture):
+    """The gallery's copy of example `name`'s `picture`: named after the script, or as the script names it."""
+    return GALLERY / (picture if name == "shading_gallery" else f"{name}.png")
+
+
 def marked(name):
     return pytest.param(name, marks=pytest.mark.background.with_args(functools.partial(command, name)))
 
@@ -55,3 +63,10 @@ def test_example_runs_and_writes_its_pictures(name, request):
         image = iio.imread(done.workdir / picture)
         assert image.ndim == 3 and image.shape[0] >= 32 and image.shape[1] >= 32, (picture, image.shape)
         assert image.std() > 0, f"{picture} is blank"
+        # The committed copy shows the same layout: a picture that changed shape needs regenerating.
+        copy = iio.imread(gallery_file(name, picture))
+        ratio, copy_ratio = image.shape[1] / image.shape[0], copy.shape[1] / copy.shape[0]
+        assert abs(copy_ratio / ratio - 1) < 0.02, (
+            f"{gallery_file(name, picture)} is {copy.shape}, {picture} is {image.shape}: "
+            "rerun docs/gallery/regenerate.py"
+        )
