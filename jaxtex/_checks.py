@@ -61,24 +61,45 @@ def check_option(name: str, value, supported: Collection) -> None:
         raise ValueError(message)
 
 
-def float_dtype(*arrays) -> jnp.dtype:
-    """The floating dtype the inputs promote to; refuse integer and half precision.
+# Arguments that are images: an integer one is most likely 8-bit, so its
+# message suggests the scale as well as the cast.
+IMAGE_ARGUMENTS = frozenset({"image", "template", "texture", "env", "faces", "environment", "mipmap"})
 
-    Integer images are refused rather than silently promoted: their scale
-    (0..255 or 0..65535) is a convention only the caller knows.
+
+def _cast_hint(name: str | None) -> str:
+    if name is None:
+        return "`image.astype(jnp.float32) / 255` for 8-bit images, `x.astype(jnp.float32)` otherwise"
+    if name in IMAGE_ARGUMENTS or name.startswith("levels["):
+        return f"`{name}.astype(jnp.float32) / 255` for 8-bit images"
+    return f"`jnp.asarray({name}, jnp.float32)`"
+
+
+def float_dtype(*arrays, **named) -> jnp.dtype:
+    """The floating dtype the inputs promote to; refuse integer, bool and half precision.
+
+    Pass the inputs by argument name (`float_dtype(src=src, dst=dst)`) so that
+    a refusal names the argument next to the dtype it got; positional arrays
+    are accepted too, and their message names no argument. Integer images are
+    refused rather than silently promoted: their scale (0..255 or 0..65535) is
+    a convention only the caller knows, so the message of an image argument
+    (`IMAGE_ARGUMENTS`) suggests the scale, that of points or matrices the
+    plain cast.
     """
-    dtypes = [jnp.result_type(a) for a in arrays]
-    for d in dtypes:
+    dtypes = []
+    for name, a in [(None, a) for a in arrays] + list(named.items()):
+        d = jnp.result_type(a)
+        prefix = "" if name is None else f"`{name}`: "
         if not jnp.issubdtype(d, jnp.floating):
             raise TypeError(
-                f"expected floating-point arrays, got dtype {d}; convert first, e.g. "
-                "`image.astype(jnp.float32) / 255` for 8-bit images."
+                f"{prefix}expected floating-point arrays, got dtype {d}; convert first, e.g. "
+                f"{_cast_hint(name)}."
             )
         if jnp.finfo(d).bits < 32:
             raise TypeError(
-                f"half precision ({d}) is not supported: coordinates of images wider "
-                "than 2048 px are not representable; convert with `.astype(jnp.float32)`."
+                f"{prefix}half precision ({d}) is not supported: coordinates of images wider "
+                f"than 2048 px are not representable; convert with `{name or 'x'}.astype(jnp.float32)`."
             )
+        dtypes.append(d)
     return jnp.result_type(*dtypes)
 
 

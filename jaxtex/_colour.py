@@ -26,7 +26,7 @@ def srgb_to_linear(srgb: Float[ArrayLike, "*shape"]) -> Float[Array, "*shape"]:
     Values below 0 follow the linear segment (finite, with finite gradients).
     """
     c = jnp.asarray(srgb)
-    float_dtype(c)
+    float_dtype(srgb=c)
     curved = c > SRGB_LINEAR_SEGMENT_BELOW
     base = jnp.where(curved, (c + 0.055) / 1.055, 1.0)
     return jnp.where(curved, base**2.4, c / 12.92)
@@ -40,7 +40,7 @@ def linear_to_srgb(linear: Float[ArrayLike, "*shape"]) -> Float[Array, "*shape"]
     has an infinite slope.
     """
     x = jnp.asarray(linear)
-    float_dtype(x)
+    float_dtype(linear=x)
     curved = x > LINEAR_SEGMENT_BELOW
     base = jnp.where(curved, x, 1.0)
     return jnp.where(curved, 1.055 * base ** (1 / 2.4) - 0.055, 12.92 * x)

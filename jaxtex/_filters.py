@@ -306,7 +306,7 @@ def sample_mipmap(
     check_option("wrap", wrap, WRAPS)
     uv = as_shaped("uv", uv, (2,), leading=True)
     jacobian = as_shaped("jacobian", jacobian, uv.shape + (2,))
-    dtype = float_dtype(mipmap.buffer, uv, jacobian)
+    dtype = float_dtype(mipmap=mipmap.buffer, uv=uv, jacobian=jacobian)
     border = jnp.broadcast_to(jnp.asarray(border, dtype), (mipmap.channels,))
     mipmap = mipmap.astype(dtype)
     uv, jacobian = uv.astype(dtype), jacobian.astype(dtype)

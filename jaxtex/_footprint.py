@@ -182,6 +182,6 @@ def mip_level(
     if len(texture_shape) != 2:
         raise ValueError(f"`texture_shape` must be (height, width) of positive ints, got {texture_shape!r}.")
     texture_shape = tuple(check_positive_int("texture_shape", n) for n in texture_shape)
-    float_dtype(jacobian)
+    float_dtype(jacobian=jacobian)
     levels = num_levels_for(texture_shape) if num_levels is None else num_levels
     return footprint_lod(texel_jacobian(jacobian, texture_shape), measure, lod_bias, levels)

@@ -53,7 +53,7 @@ class MipMap(eqx.Module):
                 raise ValueError(
                     f"levels[{k}] has {level.shape[2]} channels, expected {channels} like levels[0]."
                 )
-        dtype = float_dtype(*levels)
+        dtype = float_dtype(**{f"levels[{k}]": level for k, level in enumerate(levels)})
         shapes = tuple((int(level.shape[0]), int(level.shape[1])) for level in levels)
         buffer = jnp.concatenate([_with_apron(level.astype(dtype)) for level in levels])
         return MipMap(buffer, shapes, _offsets(shapes, _apron(channels)))
@@ -158,7 +158,7 @@ def build_mipmap(texture: Float[ArrayLike, "H W C"], *, levels: int | None = Non
     - `levels`: how many levels to keep (default: all, ⌊log2 max(H, W)⌋ + 1).
     """
     texture = check_image("texture", texture)
-    float_dtype(texture)
+    float_dtype(texture=texture)
     full = num_levels_for(texture.shape[:2])
     levels = full if levels is None else levels
     if not 1 <= levels <= full:

@@ -116,12 +116,12 @@ def normalize_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
     bounded whatever H[2, 2] is; a zero matrix stays zero.
     """
     H = as_shaped("H", H, (3, 3))
-    return _normalized(_rows(H.astype(float_dtype(H))))
+    return _normalized(_rows(H.astype(float_dtype(H=H))))
 
 
 def _check_quad(name, quad):
     quad = as_shaped(name, quad, (4, 2))
-    return quad.astype(float_dtype(quad))
+    return quad.astype(float_dtype(**{name: quad}))
 
 
 def _turns(corners, rtol):
@@ -216,7 +216,7 @@ def invert_homography(H: Float[ArrayLike, "3 3"]) -> Float[Array, "3 3"]:
     its [2, 2] entry is ±1. A singular H (det = 0) gives the zero matrix.
     """
     H = as_shaped("H", H, (3, 3))
-    float_dtype(H)
+    float_dtype(H=H)
     # Only the sign of det survives the positive normalization.
     return _normalized(_oriented_adjugate(_rows(H)))
 
@@ -267,7 +267,7 @@ def apply_homography(
     """
     H = as_shaped("H", H, (3, 3))
     points = as_shaped("points", points, (2,), leading=True)
-    dtype = float_dtype(H, points)
+    dtype = float_dtype(H=H, points=points)
     H, points = H.astype(dtype), points.astype(dtype)
     u, v = points[..., 0], points[..., 1]
     x = H[0, 0] * u + H[0, 1] * v + H[0, 2]
@@ -293,8 +293,8 @@ def orient_homography(
     """
     H = as_shaped("H", H, (3, 3))
     points = as_shaped("points", points, (None, 2))
-    arrays = (H, points) if weights is None else (H, points, weights)
-    H = H.astype(float_dtype(*arrays))
+    arrays = {"H": H, "points": points} | ({} if weights is None else {"weights": weights})
+    H = H.astype(float_dtype(**arrays))
     w = H[2, 0] * points[:, 0] + H[2, 1] * points[:, 1] + H[2, 2]
     votes = jnp.sign(w)
     if weights is not None:
@@ -398,11 +398,16 @@ def _weighted_null_vector_jvp(primals, tangents):
 
 
 def check_correspondences(src, dst) -> tuple[Array, Array]:
-    """`src`, `dst` as `(N, 2)` arrays with N ≥ 4, or a trace-time error saying what came."""
+    """`src`, `dst` as `(N, 2)` floating-point arrays with N ≥ 4, or a trace-time error saying what came.
+
+    An integer `src` or `dst` is refused with a message for points (the cast,
+    not the image's `/ 255`), naming the argument.
+    """
     src = as_shaped("src", src, (None, 2))
     dst = as_shaped("dst", dst, (src.shape[0], 2))
     if src.shape[0] < 4:
         raise ValueError(f"a homography needs N >= 4 correspondences, got N = {src.shape[0]}.")
+    float_dtype(src=src, dst=dst)
     return src, dst
 
 
@@ -441,7 +446,7 @@ def homography_from_points(
     """
     src, dst = check_correspondences(src, dst)
     n = src.shape[0]
-    dtype = float_dtype(src, dst) if weights is None else float_dtype(src, dst, weights)
+    dtype = float_dtype(src=src, dst=dst, **({} if weights is None else {"weights": weights}))
     src, dst = src.astype(dtype), dst.astype(dtype)
     if weights is None:
         weights = jnp.ones((n,), dtype)
@@ -473,7 +478,7 @@ def homography_jacobian(
     """
     H = as_shaped("H", H, (3, 3))
     points = as_shaped("points", points, (2,), leading=True)
-    dtype = float_dtype(H, points)
+    dtype = float_dtype(H=H, points=points)
     H, points = H.astype(dtype), points.astype(dtype)
 
     def one(point):

@@ -197,10 +197,7 @@ def check_image(name: str, image) -> Array:
             f"channels-last (H, W, C): convert with `jnp.moveaxis({name}, 0, -1)`.",
             stacklevel=3,
         )
-    try:
-        float_dtype(image)
-    except TypeError as error:
-        raise TypeError(f"`{name}`: {error}") from None
+    float_dtype(**{name: image})
     return image
 
 
@@ -347,7 +344,7 @@ def remap(
     image = check_image("image", image)
     source_xy = as_shaped("source_xy", source_xy, (2,), leading=True)
     check_filter_and_wrap(filter, wrap)
-    dtype = float_dtype(image, source_xy)
+    dtype = float_dtype(image=image, source_xy=source_xy)
     image, source_xy = image.astype(dtype), source_xy.astype(dtype)
     valid = jnp.all(jnp.isfinite(source_xy), axis=-1)
     value, _ = remap_with_coverage(image, source_xy, valid, filter=filter, wrap=wrap, border=border)
@@ -371,4 +368,5 @@ def sample(
     """
     texture = check_image("texture", texture)
     uv = as_shaped("uv", uv, (2,), leading=True)
+    float_dtype(uv=uv)  # named here: `remap` would call it `source_xy`
     return remap(texture, uv_to_pixel(uv, texture.shape[:2]), filter=filter, wrap=wrap, border=border)

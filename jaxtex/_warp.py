@@ -181,7 +181,7 @@ def _warp_backward(image, H, border, mipmap, spec, plan: _WarpPlan):
     """`warp_backward`'s program: the plain path, or the filtered one in blocks of rows."""
     image = check_image("image", image)
     H = as_shaped("H", H, (3, 3))
-    dtype = float_dtype(image, H)
+    dtype = float_dtype(image=image, H=H)
     image, H = image.astype(dtype), H.astype(dtype)
     src_from_dst = invert_homography(H)
     if not spec.uses_footprint and plan.supersample == 1:
@@ -351,7 +351,7 @@ def _warp_forward(image, H, out_shape, *, splat, border):
     image = check_image("image", image)
     H = as_shaped("H", H, (3, 3))
     check_option("splat", splat, _SPLATS)
-    dtype = float_dtype(image, H)
+    dtype = float_dtype(image=image, H=H)
     image, H = image.astype(dtype), H.astype(dtype)
     out_h, out_w = out_shape
     channels = image.shape[2]
