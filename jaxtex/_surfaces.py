@@ -18,19 +18,63 @@ uv of the foot of the surface normal through it — Bier & Sloan's
 A surface's local frame is `world_from_local`: a rotation whose columns are
 the local x, y, z axes in world coordinates (default: the identity, in the
 dtype of the centre).
+
+Degenerate surfaces — a sphere or cylinder of radius ≤ 0, a cylinder of
+height ≤ 0 or with a zero-length axis (the third column of
+`world_from_local`), a plane whose axes are parallel or zero — are refused
+with a `ValueError` when built from concrete values. Built from traced
+values (under `jax.jit` or `jax.grad`) they cannot be checked, and their
+`intersect` reports no hit (`hit = False`, t = 0) rather than a wrong one.
+`offset` builds its parallel surfaces by an internal path (the field
+`shell=True`, not for users) that skips the check and the mask: a shell's
+inner surface may legitimately reach radius ≤ 0 (displacement mapping,
+`jaxtex.intersect_displaced`), and it keeps intersecting as a sphere or
+cylinder of radius |r|.
 """
 
 import abc
 import math
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import as_float_array, as_shaped, check_shape
 from ._numerics import safe_arctan2, safe_divide, safe_norm, safe_normalize, safe_sqrt
 
 TWO_PI = 2 * math.pi
+
+# A plane's axes count as parallel when |U × V| ≤ 64 ε |U| |V| (sin of their
+# angle within 64 ulps of 0, the tolerance `quad_is_valid` uses for turns).
+PARALLEL_AXES_ULPS = 64
+
+
+def _concrete(*values) -> bool:
+    """Whether every value is known now (not a tracer of jit, grad or vmap)."""
+    return not any(isinstance(v, jax.core.Tracer) for v in values)
+
+
+def _require_positive(name: str, value) -> None:
+    """`ValueError` unless the concrete scalar `value` is > 0 (NaN included)."""
+    if _concrete(value) and not np.asarray(value) > 0:
+        raise ValueError(
+            f"`{name}` must be positive, got {np.asarray(value).item()!r} "
+            "(built under jit, such a surface would report no hit)."
+        )
+
+
+def _axes_parallel(u_axis, v_axis):
+    """Whether U and V are parallel or zero: |U × V| ≤ 64 ε |U| |V| (traced or not)."""
+    eps = jnp.finfo(jnp.result_type(u_axis, v_axis)).eps
+    area = safe_norm(jnp.cross(u_axis, v_axis))
+    return area <= PARALLEL_AXES_ULPS * eps * safe_norm(u_axis) * safe_norm(v_axis)
+
+
+def _frame_axis_is_zero(world_from_local):
+    """Whether the local z axis (the third column of `world_from_local`) is zero."""
+    return jnp.all(world_from_local[:, 2] == 0)
 
 
 def _identity_like(center):
@@ -114,6 +158,11 @@ class Plane(AbstractSurface):
     def __check_init__(self):
         for name in ("origin", "u_axis", "v_axis"):
             check_shape(f"Plane.{name}", getattr(self, name), (3,))
+        if _concrete(self.u_axis, self.v_axis) and bool(_axes_parallel(self.u_axis, self.v_axis)):
+            raise ValueError(
+                "`Plane.u_axis` and `Plane.v_axis` must span a plane (not parallel, neither zero), got "
+                f"u_axis={np.asarray(self.u_axis).tolist()}, v_axis={np.asarray(self.v_axis).tolist()}."
+            )
 
     def point(self, uv):
         uv = as_shaped("uv", uv, (2,))
@@ -143,14 +192,14 @@ class Plane(AbstractSurface):
         n = jnp.cross(self.u_axis, self.v_axis)
         denom = n @ as_shaped("direction", direction, (3,))
         t = safe_divide(n @ (self.origin - as_shaped("origin", origin, (3,))), denom)
-        hit = (denom != 0) & (t > t_min)
+        hit = (denom != 0) & (t > t_min) & ~_axes_parallel(self.u_axis, self.v_axis)
         return jnp.where(hit, t, 0.0), hit
 
     def height_above(self, point):
         return self._unit_normal() @ (as_shaped("point", point, (3,)) - self.origin)
 
     def offset(self, distance):
-        return Plane(self.origin + distance * self._unit_normal(), self.u_axis, self.v_axis)
+        return eqx.tree_at(lambda p: p.origin, self, self.origin + distance * self._unit_normal())
 
 
 class Cylinder(AbstractSurface):
@@ -165,6 +214,9 @@ class Cylinder(AbstractSurface):
     radius: Float[Array, ""] = eqx.field(converter=as_float_array)
     height: Float[Array, ""] = eqx.field(converter=as_float_array)
     world_from_local: Float[Array, "3 3"] = eqx.field(converter=as_float_array, default=None)
+    # Internal: True only for `offset`'s shells, whose radius may be ≤ 0; they
+    # skip the construction check, and `intersect` does not mask them.
+    shell: bool = eqx.field(static=True, default=False, repr=False)
 
     def __post_init__(self):
         if self.world_from_local is None:
@@ -175,6 +227,21 @@ class Cylinder(AbstractSurface):
         check_shape("Cylinder.radius", self.radius, ())
         check_shape("Cylinder.height", self.height, ())
         check_shape("Cylinder.world_from_local", self.world_from_local, (3, 3))
+        if self.shell:
+            return
+        _require_positive("Cylinder.radius", self.radius)
+        _require_positive("Cylinder.height", self.height)
+        if _concrete(self.world_from_local) and bool(_frame_axis_is_zero(self.world_from_local)):
+            raise ValueError(
+                "`Cylinder.world_from_local` must have a nonzero third column (the axis), got "
+                f"{np.asarray(self.world_from_local).tolist()}."
+            )
+
+    def _degenerate(self):
+        """Radius or height ≤ 0 or a zero axis (traced surfaces); never for `offset`'s shells."""
+        if self.shell:
+            return jnp.zeros((), bool)
+        return (self.radius <= 0) | (self.height <= 0) | _frame_axis_is_zero(self.world_from_local)
 
     def _local(self, point, name="point"):
         return self.world_from_local.T @ (as_shaped(name, point, (3,)) - self.center)
@@ -212,7 +279,7 @@ class Cylinder(AbstractSurface):
         t_near, t_far, real = _solve_quadratic(a, b, c)
 
         def ok(t):
-            return real & (t > t_min) & (jnp.abs(o[2] + t * d[2]) <= self.height / 2)
+            return real & (t > t_min) & (jnp.abs(o[2] + t * d[2]) <= self.height / 2) & ~self._degenerate()
 
         return _pick_root(t_near, t_far, ok(t_near), ok(t_far))
 
@@ -221,7 +288,7 @@ class Cylinder(AbstractSurface):
         return safe_norm(jnp.stack([x, y])) - self.radius
 
     def offset(self, distance):
-        return Cylinder(self.center, self.radius + distance, self.height, self.world_from_local)
+        return Cylinder(self.center, self.radius + distance, self.height, self.world_from_local, shell=True)
 
 
 class Sphere(AbstractSurface):
@@ -234,6 +301,8 @@ class Sphere(AbstractSurface):
     center: Float[Array, "3"] = eqx.field(converter=as_float_array)
     radius: Float[Array, ""] = eqx.field(converter=as_float_array)
     world_from_local: Float[Array, "3 3"] = eqx.field(converter=as_float_array, default=None)
+    # As `Cylinder.shell`: True only for `offset`'s shells, whose radius may be ≤ 0.
+    shell: bool = eqx.field(static=True, default=False, repr=False)
 
     def __post_init__(self):
         if self.world_from_local is None:
@@ -243,6 +312,9 @@ class Sphere(AbstractSurface):
         check_shape("Sphere.center", self.center, (3,))
         check_shape("Sphere.radius", self.radius, ())
         check_shape("Sphere.world_from_local", self.world_from_local, (3, 3))
+        if self.shell:
+            return
+        _require_positive("Sphere.radius", self.radius)
 
     def _direction(self, uv):
         uv = as_shaped("uv", uv, (2,))
@@ -274,10 +346,13 @@ class Sphere(AbstractSurface):
         o = as_shaped("origin", origin, (3,)) - self.center
         d = as_shaped("direction", direction, (3,))
         t_near, t_far, real = _solve_quadratic(d @ d, 2 * (o @ d), o @ o - self.radius**2)
+        # A traced radius ≤ 0 is no sphere: no hit (the check at construction cannot see it).
+        real = real & (self.shell | (self.radius > 0))
         return _pick_root(t_near, t_far, real & (t_near > t_min), real & (t_far > t_min))
 
     def height_above(self, point):
         return safe_norm(as_shaped("point", point, (3,)) - self.center) - self.radius
 
     def offset(self, distance):
-        return Sphere(self.center, self.radius + distance, self.world_from_local)
+        return Sphere(self.center, self.radius + distance, self.world_from_local, shell=True)
+
