@@ -22,6 +22,7 @@ from collections.abc import Callable
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._camera import PinholeCamera
@@ -141,7 +142,14 @@ class SceneObject(eqx.Module):
 
 
 class Scene(eqx.Module):
-    """Camera, objects, lights and an optional lat-long environment (also the background)."""
+    """Camera, objects, lights and an optional lat-long environment (also the background).
+
+    A material's `reflectivity` mixes in the environment, so a nonzero one in
+    a scene without `environment` is refused with a `ValueError` naming the
+    object, when the value is known at construction. A traced reflectivity
+    (a scene built under jit) cannot be checked: without an environment it
+    has no effect (no environment code is emitted) and its gradient is 0.
+    """
 
     camera: PinholeCamera
     objects: tuple[SceneObject, ...]
@@ -149,6 +157,18 @@ class Scene(eqx.Module):
     environment: Float[Array, "h w C"] | MipMap | None = None
     ambient: Float[Array, "..."] = eqx.field(converter=as_float_array, default=0.0)
     background: Float[Array, "..."] = eqx.field(converter=as_float_array, default=0.0)
+
+    def __check_init__(self):
+        if self.environment is not None:
+            return
+        for k, obj in enumerate(self.objects):
+            r = obj.material.reflectivity
+            if r is not None and not isinstance(r, jax.core.Tracer) and np.any(np.asarray(r) != 0):
+                raise ValueError(
+                    f"`objects[{k}].material.reflectivity` is {np.asarray(r).tolist()!r}, but the scene has "
+                    "no `environment` to reflect: give `Scene(..., environment=...)` (a lat-long image) or "
+                    "drop the reflectivity."
+                )
 
 
 def _intersect(obj: SceneObject, origin, direction):
