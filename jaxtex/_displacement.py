@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
 
-from ._checks import as_shaped, check_positive_int
+from ._checks import as_float_array, as_shaped, check_positive_int
 from ._deprecation import renamed_arguments
 from ._numerics import safe_divide, safe_normalize
 from ._surfaces import AbstractSurface
@@ -63,7 +63,7 @@ def displaced_normal(
 
     Where the cross product vanishes (a pole) the base surface's normal is returned.
     """
-    uv = jnp.asarray(uv)
+    uv = as_float_array(uv)  # integer uv promoted, as `displaced_point` does (jacfwd needs a float)
     jac = jax.jacfwd(lambda q: displaced_point(surface, height_function, q))(uv)
     base = surface.normal(uv)
     n = jnp.cross(jac[:, 0], jac[:, 1])
@@ -131,7 +131,8 @@ def intersect_displaced(
     features thinner than one step can be missed.
     """
     steps = check_positive_int("steps", steps)  # (`refinements` may be 0: the Newton step alone)
-    origin, direction = jnp.asarray(origin), jnp.asarray(direction)
+    # Integer rays promoted, as `AbstractSurface.intersect` does (the march needs a float dtype).
+    origin, direction = as_float_array(origin), as_float_array(direction)
     t_enter, t_end, entered, reaches_inner = _shell_chord(surface, max_height, origin, direction)
 
     def f(t):

@@ -161,9 +161,10 @@ def build_mipmap(texture: Float[ArrayLike, "H W C"], *, levels: int | None = Non
     float_dtype(texture=texture)
     full = num_levels_for(texture.shape[:2])
     levels = full if levels is None else levels
-    if not 1 <= levels <= full:
+    if isinstance(levels, bool) or not isinstance(levels, int | np.integer) or not 1 <= levels <= full:
         raise ValueError(
-            f"`levels` must be in [1, {full}] for a texture of shape {texture.shape[:2]}, got {levels}."
+            f"`levels` must be an int in [1, {full}] for a texture of shape {texture.shape[:2]}, "
+            f"got {levels!r}."
         )
     if texture.shape[2] == 1:
         return MipMap.from_levels(_halvings(texture, levels))

@@ -26,14 +26,14 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._camera import PinholeCamera
-from ._checks import as_float_array, check_option, check_positive_int
+from ._checks import as_float_array, as_shaped, check_option, check_positive_int, check_shape
 from ._compile import compile_once
 from ._displacement import displaced_normal, intersect_displaced
 from ._envmap import reflect, sample_latlong
 from ._filters import AbstractFilter, resolve_filter, sample_mipmap
 from ._footprint import uv_jacobian
 from ._mipmap import MipMap, build_mipmap
-from ._sampling import WRAPS, sample
+from ._sampling import WRAPS, check_image, sample
 from ._shading import bump_normal, height_gradient, phong
 from ._surfaces import AbstractSurface
 
@@ -46,6 +46,9 @@ class PointLight(eqx.Module):
     position: Float[Array, "3"] = eqx.field(converter=as_float_array)
     intensity: Float[Array, " C"] = eqx.field(converter=as_float_array)
 
+    def __check_init__(self):
+        check_shape("PointLight.position", self.position, (3,))
+
     def to_light(self, point):
         return self.position - point
 
@@ -55,6 +58,9 @@ class DirectionalLight(eqx.Module):
 
     direction: Float[Array, "3"] = eqx.field(converter=as_float_array)
     intensity: Float[Array, " C"] = eqx.field(converter=as_float_array)
+
+    def __check_init__(self):
+        check_shape("DirectionalLight.direction", self.direction, (3,))
 
     def to_light(self, point):
         return jnp.broadcast_to(self.direction, point.shape)
@@ -107,6 +113,9 @@ class Material(eqx.Module):
 
     def __check_init__(self):
         check_option("wrap", self.wrap, WRAPS)
+        for name in ("texture", "bump", "displacement"):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), MipMap):
+                check_image(f"Material.{name}", getattr(self, name))
         if self.bump is not None and self.bump_function is not None:
             raise ValueError("give `bump` (a height texture) or `bump_function`, not both.")
         if self.displacement is not None and self.displacement_function is not None:
@@ -139,6 +148,13 @@ class SceneObject(eqx.Module):
 
     surface: AbstractSurface
     material: Material = eqx.field(default_factory=Material)
+
+    def __check_init__(self):
+        # Checked here: a wrong object would otherwise fail deep inside `render`'s trace.
+        for name, cls in (("surface", AbstractSurface), ("material", Material)):
+            if not isinstance(getattr(self, name), cls):
+                got = type(getattr(self, name)).__name__
+                raise TypeError(f"`SceneObject.{name}` must be a `jaxtex.{cls.__name__}`, got {got}.")
 
 
 class Scene(eqx.Module):
@@ -267,7 +283,7 @@ def _prepare(scene: Scene) -> Scene:
 
 def render_pixel(scene: Scene, pixel: Float[ArrayLike, "2"]) -> Float[Array, " C"]:
     """The colour of one pixel `(x, y)`: the nearest object's shading, or the background."""
-    pixel = jnp.asarray(pixel)
+    pixel = as_shaped("pixel", as_float_array(pixel), (2,))
     channels = _channels(scene)
     dtype = pixel.dtype
     origin, direction = scene.camera.ray(pixel)
@@ -301,6 +317,7 @@ def render(
     block_size = check_positive_int("block_size", block_size)
     if len(shape) != 2:
         raise ValueError(f"`shape` must be (height, width), got {shape!r}.")
+    shape = tuple(check_positive_int("shape", n) for n in shape)
     scene = _prepare(scene)
     height, width = shape
     dtype = scene.camera.focal.dtype

@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import as_shaped
+from ._checks import as_shaped, float_dtype
 from ._deprecation import renamed_arguments
 from ._numerics import safe_divide, safe_norm, safe_normalize
 from ._sampling import sample
@@ -92,6 +92,7 @@ def height_gradient(
         g = jax.grad(height_field)(uv)
         return g[0], g[1]
     height_field = as_shaped("height_field", height_field, (None, None, 1))
+    float_dtype(height_field=height_field)  # named here: `sample` would call it `texture`
     rows, cols = height_field.shape[:2]
     du = jnp.array([1 / cols, 0], uv.dtype)
     dv = jnp.array([0, 1 / rows], uv.dtype)
