@@ -69,8 +69,8 @@ IMAGE_ARGUMENTS = frozenset({"image", "template", "texture", "env", "faces", "en
 def _cast_hint(name: str | None) -> str:
     if name is None:
         return "`image.astype(jnp.float32) / 255` for 8-bit images, `x.astype(jnp.float32)` otherwise"
-    if name in IMAGE_ARGUMENTS or name.startswith("levels["):
-        return f"`{name}.astype(jnp.float32) / 255` for 8-bit images"
+    if name in IMAGE_ARGUMENTS or name.startswith("levels[") or name.startswith("Material."):
+        return "`image.astype(jnp.float32) / 255` for 8-bit images"
     return f"`jnp.asarray({name}, jnp.float32)`"
 
 

@@ -10,7 +10,7 @@ Structural rows are traced through `jax.eval_shape` (their arrays passed as
 its arguments, so nothing is compiled and the table costs seconds); value
 rows (NaN, degenerate geometry) run the cheapest functions on tiny shapes.
 `docs/errors.md` holds the table's summary; `test_the_error_page_matches_the_table`
-checks it (`python tests/test_bad_input.py` prints the page's table).
+checks it (`python tests/test_bad_input.py --write` rewrites the page's table).
 
 A public name of `jaxtex` that no row covers fails `test_every_public_name_is_covered`,
 unless it is in `NO_ARRAYS` with a reason.
@@ -704,6 +704,18 @@ NAN_H[0, 1] = np.nan
 INF_POINTS = np.array([[np.inf, 0.0], [1.0, 1.0]], F)
 COLLINEAR = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.0, 2.0]], F)
 VALUE_ROWS += [
+    # An empty image with a MIP filter is refused as empty, not with a `levels` range the user never gave.
+    Row(
+        "sampling and warps",
+        "warp_backward",
+        "image",
+        "image",
+        "empty, with a MIP filter",
+        lambda: jax.eval_shape(
+            lambda im: jaxtex.warp_backward(im, EYE, (4, 3), filter="trilinear"), a(0, 3, 1)
+        ),
+        "ValueError",
+    ),
     Row(
         "homographies",
         "apply_homography",
@@ -885,9 +897,22 @@ def test_the_error_page_matches_the_table():
     text = PAGE.read_text()
     assert BEGIN in text and END in text, f"{PAGE} must hold the table between {BEGIN} and {END}"
     body = text.split(BEGIN)[1].split(END)[0].strip().splitlines()[2:]  # after the header and the rule
-    assert body == page_table(), "docs/errors.md is out of date: run `python tests/test_bad_input.py`"
+    assert body == page_table(), "docs/errors.md is out of date: run `python tests/test_bad_input.py --write`"
+
+
+def write_page() -> None:
+    """Replace the page's table by the one the rows give."""
+    head, rest = PAGE.read_text().split(BEGIN)
+    tail = rest.split(END)[1]
+    PAGE.write_text(f"{head}{BEGIN}\n{HEADER}\n" + "\n".join(page_table()) + f"\n{END}{tail}")
 
 
 if __name__ == "__main__":
-    print(HEADER)
-    print("\n".join(page_table()))
+    # `python tests/test_bad_input.py --write` updates docs/errors.md; without it, prints the table.
+    import sys
+
+    if "--write" in sys.argv:
+        write_page()
+    else:
+        print(HEADER)
+        print("\n".join(page_table()))
