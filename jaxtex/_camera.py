@@ -136,7 +136,7 @@ class PinholeCamera(eqx.Module):
         K = as_shaped("K", K, (3, 3))
         R = as_shaped("R", R, (3, 3))
         t = as_shaped("t", t, (3,))
-        dtype = float_dtype(K, R, t)
+        dtype = float_dtype(K=K, R=R, t=t)
         K, R, t = K.astype(dtype), R.astype(dtype), t.astype(dtype)
         if _is_concrete(K):
             off = np.asarray(K)[[0, 1, 2, 2], [1, 0, 0, 1]]
@@ -163,7 +163,7 @@ class PinholeCamera(eqx.Module):
         Differentiable in all three, at rvec = 0 too.
         """
         rvec, tvec = _opencv_vector("rvec", rvec), _opencv_vector("tvec", tvec)
-        dtype = float_dtype(as_float_array(K), rvec, tvec)
+        dtype = float_dtype(K=as_float_array(K), rvec=rvec, tvec=tvec)
         return PinholeCamera.from_pose(K, rotation_exp(rvec.astype(dtype)), tvec)
 
     @property
@@ -256,6 +256,8 @@ def plane_homography(
     pixel_from_uv = camera.K @ camera.world_from_camera[:, :3].T @ columns
     if texture_shape is None:
         return pixel_from_uv
+    if len(tuple(texture_shape)) != 2:
+        raise ValueError(f"`texture_shape` must be (height, width), got {texture_shape!r}.")
     height, width = (check_positive_int("texture_shape", n) for n in texture_shape)
     uv_from_texel = jnp.array(
         [[1 / width, 0, 0.5 / width], [0, 1 / height, 0.5 / height], [0, 0, 1]], pixel_from_uv.dtype

@@ -68,9 +68,9 @@ IMAGE_ARGUMENTS = frozenset({"image", "template", "texture", "env", "faces", "en
 
 def _cast_hint(name: str | None) -> str:
     if name is None:
-        return "`image.astype(jnp.float32) / 255` for 8-bit images, `x.astype(jnp.float32)` otherwise"
+        return "`jaxtex.image_to_float(image)` for 8- or 16-bit images, `x.astype(jnp.float32)` otherwise"
     if name in IMAGE_ARGUMENTS or name.startswith("levels[") or name.startswith("Material."):
-        return "`image.astype(jnp.float32) / 255` for 8-bit images"
+        return f"`jaxtex.image_to_float({name})` for 8- or 16-bit images (k ↦ k / 255, k / 65535)"
     return f"`jnp.asarray({name}, jnp.float32)`"
 
 

@@ -31,8 +31,8 @@ def to_uv(x, n):
 def _check(name, points, shape):
     points = jnp.asarray(points)
     check_shape(name, points, (2,), leading=True)
-    if len(shape) != 2:
-        raise ValueError(f"`shape` must be (height, width), got {shape!r}.")
+    if len(shape) != 2 or not all(isinstance(n, int) and n > 0 for n in shape):
+        raise ValueError(f"`shape` must be (height, width), two positive ints, got {shape!r}.")
     return points
 
 

@@ -75,7 +75,7 @@ def reflect(d: Float[ArrayLike, "*batch 3"], n: Float[ArrayLike, "*batch 3"]) ->
     """
     d = as_shaped("d", d, (3,), leading=True)
     n = as_shaped("n", n, (3,), leading=True)
-    dtype = float_dtype(d, n)
+    dtype = float_dtype(d=d, n=n)
     d, n = jnp.broadcast_arrays(d.astype(dtype), n.astype(dtype))
     return d - 2 * jnp.sum(d * n, axis=-1, keepdims=True) * n
 
@@ -83,17 +83,17 @@ def reflect(d: Float[ArrayLike, "*batch 3"], n: Float[ArrayLike, "*batch 3"]) ->
 # --- Shared plumbing ----------------------------------------------------------------
 
 
-def _check_directions(direction, d_direction, world_from_env, *extra):
-    """Shapes checked, one floating dtype for all; returns the arrays cast to it."""
+def _check_directions(direction, d_direction, world_from_env, **images):
+    """Shapes checked, one floating dtype for all (and the named `images`); returns the arrays cast."""
     direction = as_shaped("direction", direction, (3,), leading=True)
-    arrays = [direction]
+    arrays = {"direction": direction}
     if d_direction is not None:
         d_direction = as_shaped("d_direction", d_direction, direction.shape + (2,))
-        arrays.append(d_direction)
+        arrays["d_direction"] = d_direction
     if world_from_env is not None:
         world_from_env = as_shaped("world_from_env", world_from_env, (3, 3))
-        arrays.append(world_from_env)
-    dtype = float_dtype(*arrays, *extra)
+        arrays["world_from_env"] = world_from_env
+    dtype = float_dtype(**arrays, **images)
 
     def cast(x):
         return None if x is None else x.astype(dtype)
@@ -166,7 +166,7 @@ def _lookup_by_direction(env, direction, d_direction, world_from_env, spec, uv_o
     """
     env, texels = _check_env(env)
     direction, d_direction, world_from_env, dtype = _check_directions(
-        direction, d_direction, world_from_env, texels
+        direction, d_direction, world_from_env, env=texels
     )
     direction, valid = _finite_directions(direction)
     uv_one = _in_env(uv_one, world_from_env)
@@ -613,7 +613,7 @@ def sample_cube(
         raise ValueError("filter='trilinear' needs the footprint `d_direction` (..., 3, 2); got None.")
     faces = _check_faces(faces)
     direction, d_direction, world_from_env, dtype = _check_directions(
-        direction, d_direction, world_from_env, faces
+        direction, d_direction, world_from_env, faces=faces
     )
     faces = faces.astype(dtype)
     direction, valid = _finite_directions(direction)

@@ -40,6 +40,7 @@ def uv_jacobian(
     `mip_level` and `sample_mipmap` take (pbrt's `dsdx, dsdy, dtdx, dtdy`).
     """
     pixel = as_shaped("pixel", pixel, (2,), leading=True)
+    float_dtype(pixel=pixel)  # an integer pixel would reach `jax.linearize`, whose error names nothing
 
     def one(p):
         # One linearization, two tangents: the primal is computed once.

@@ -26,7 +26,7 @@ from ._projective import invert_homography
 
 def _homography(name, H):
     H = as_shaped(name, H, (3, 3))
-    return H.astype(float_dtype(H))
+    return H.astype(float_dtype(**{name: H}))
 
 
 def _shape(name, shape):

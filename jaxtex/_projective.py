@@ -276,7 +276,8 @@ def apply_homography(
     out = jnp.stack([safe_divide(x, w), safe_divide(y, w)], axis=-1)
     if not return_valid:
         return out
-    return out, (w > 0) & jnp.isfinite(out[..., 0]) & jnp.isfinite(out[..., 1])
+    # An infinite w (an inf in H's last row) sends the point to 0: finite, yet invalid.
+    return out, (w > 0) & jnp.isfinite(w) & jnp.isfinite(out[..., 0]) & jnp.isfinite(out[..., 1])
 
 
 def orient_homography(

@@ -194,7 +194,8 @@ def check_image(name: str, image) -> Array:
     if looks_channels_first(image.shape):
         warnings.warn(
             f"`{name}` has shape {image.shape}, which looks channels-first (C, H, W); jaxtex images are "
-            f"channels-last (H, W, C): convert with `jnp.moveaxis({name}, 0, -1)`.",
+            f"channels-last (H, W, C): convert with `jaxtex.channels_last({name})` "
+            f"(= `jnp.moveaxis({name}, 0, -1)`).",
             stacklevel=3,
         )
     float_dtype(**{name: image})

@@ -56,6 +56,18 @@ def _concrete(*values) -> bool:
     return not any(isinstance(v, jax.core.Tracer) for v in values)
 
 
+def _concrete_and(test, *values) -> bool:
+    """`test(*values)` as a Python bool where the values are concrete; False for tracers.
+
+    Evaluated eagerly (`jax.ensure_compile_time_eval`): inside a caller's
+    jit, closed-over concrete axes would otherwise become tracers.
+    """
+    if not _concrete(*values):
+        return False
+    with jax.ensure_compile_time_eval():
+        return bool(test(*values))
+
+
 def _require_positive(name: str, value) -> None:
     """`ValueError` unless the concrete scalar `value` is > 0 (NaN included)."""
     if _concrete(value) and not np.asarray(value) > 0:
@@ -158,7 +170,7 @@ class Plane(AbstractSurface):
     def __check_init__(self):
         for name in ("origin", "u_axis", "v_axis"):
             check_shape(f"Plane.{name}", getattr(self, name), (3,))
-        if _concrete(self.u_axis, self.v_axis) and bool(_axes_parallel(self.u_axis, self.v_axis)):
+        if _concrete_and(_axes_parallel, self.u_axis, self.v_axis):
             raise ValueError(
                 "`Plane.u_axis` and `Plane.v_axis` must span a plane (not parallel, neither zero), got "
                 f"u_axis={np.asarray(self.u_axis).tolist()}, v_axis={np.asarray(self.v_axis).tolist()}."
@@ -231,7 +243,7 @@ class Cylinder(AbstractSurface):
             return
         _require_positive("Cylinder.radius", self.radius)
         _require_positive("Cylinder.height", self.height)
-        if _concrete(self.world_from_local) and bool(_frame_axis_is_zero(self.world_from_local)):
+        if _concrete_and(_frame_axis_is_zero, self.world_from_local):
             raise ValueError(
                 "`Cylinder.world_from_local` must have a nonzero third column (the axis), got "
                 f"{np.asarray(self.world_from_local).tolist()}."

@@ -135,6 +135,15 @@ BAD = {
         ("negative size", lambda x: (-1, 4), "ValueError"),
         ("one number", lambda x: (4,), "ValueError"),
     ],
+    "integer image": [
+        ("float32", lambda x: np.asarray(x, F), "TypeError"),
+        ("int32", _int, "TypeError"),
+        ("bool", _bool, "TypeError"),
+    ],
+    "float image": [("int32", _int, "TypeError"), ("bool", _bool, "TypeError")],
+    "grey image": [("wrong rank", lambda x: x[0], "ValueError")],
+    "image of any layout": [("wrong rank", lambda x: x[0], "ValueError")],
+    "one-channel image": [("three channels", lambda x: np.repeat(x, 3, axis=-1), "ValueError")],
 }
 
 
@@ -198,28 +207,16 @@ def _floating(result) -> bool:
     )
 
 
-ENVMAP_OWNER = (
-    "owner `_envmap.py` (environment-maps helper): its dtype checks are positional, naming no argument"
-)
 FITS_OWNER = "owner `{}` (fits helper): its dtype check is positional, naming no argument"
 DTYPE_BADS = ("int32", "bool", "float16", "uint8")
 
 
 def pending(row: "Row") -> str | None:
     """Why a row fails today, naming the module (not this helper's) that owns the fix; None if it passes."""
-    if row.family == "environment maps" and row.bad in DTYPE_BADS and row.argument != "env":
-        return ENVMAP_OWNER
     if row.function == "fit_homography" and row.argument == "weights" and row.bad in DTYPE_BADS:
         return FITS_OWNER.format("_fit.py")
     if row.function in ("fit_camera_pose", "fit_cylinder", "fit_sphere") and row.bad in DTYPE_BADS:
         return FITS_OWNER.format("_surface_fit.py")
-    if row.function in ("pixel_to_uv", "uv_to_pixel") and row.bad in ("zero size", "negative size"):
-        return "owner `_coords.py` (no helper): a zero or negative `shape` is not refused; it divides by it"
-    if row.function == "uv_jacobian" and row.bad in ("int32", "bool"):
-        return (
-            "owner `_footprint.py` (no helper): an integer `pixel` reaches `jax.jvp`, whose internal "
-            "'tangent values inconsistent' error escapes"
-        )
     return None
 
 
@@ -337,7 +334,6 @@ SPECS: dict[str, Spec] = {
         "MIP mapping and filters",
         lambda pixel: jaxtex.uv_jacobian(lambda p: p / 8, pixel),
         {"pixel": ("points", a(3, 2))},
-        expect={("pixel", "float16"): "converted"},
     ),
     "ewa_tap_count": Spec(
         "MIP mapping and filters", jaxtex.ewa_tap_count, {}, {"max_anisotropy": ("count", 8)}, traced=False
@@ -556,6 +552,77 @@ SPECS: dict[str, Spec] = {
         lambda **kw: jaxtex.fit_sphere(**kw, camera=CAMERA, init=SPHERE),
         {"uv": ("point set", a(6, 2)), "pixels": ("point set", a(6, 2))},
         {"max_steps": ("count", 2)},
+    ),  # images and other libraries
+    "image_to_float": Spec(
+        "images and other libraries",
+        jaxtex.image_to_float,
+        {"image": ("integer image", np.zeros((2, 3, 1), np.uint8))},
+    ),
+    "image_to_uint": Spec(
+        "images and other libraries", jaxtex.image_to_uint, {"image": ("float image", a(2, 3, 1))}
+    ),
+    "add_channel_axis": Spec(
+        "images and other libraries", jaxtex.add_channel_axis, {"image": ("grey image", a(2, 3))}
+    ),
+    "squeeze_channel_axis": Spec(
+        "images and other libraries",
+        jaxtex.squeeze_channel_axis,
+        {"image": ("one-channel image", a(2, 3, 1))},
+    ),
+    "channels_last": Spec(
+        "images and other libraries", jaxtex.channels_last, {"image": ("image of any layout", a(3, 2, 4))}
+    ),
+    "channels_first": Spec(
+        "images and other libraries", jaxtex.channels_first, {"image": ("image of any layout", a(2, 4, 3))}
+    ),
+    "opencv_dsize": Spec(
+        "images and other libraries", jaxtex.opencv_dsize, {}, {"shape": ("size", (6, 5))}, traced=False
+    ),
+    "shape_from_opencv_dsize": Spec(
+        "images and other libraries",
+        jaxtex.shape_from_opencv_dsize,
+        {},
+        {"dsize": ("size", (5, 6))},
+        traced=False,
+    ),
+    "to_opencv_warp": Spec("images and other libraries", jaxtex.to_opencv_warp, {"H": ("matrix3", EYE)}),
+    "from_opencv_warp": Spec("images and other libraries", jaxtex.from_opencv_warp, {"M": ("matrix3", EYE)}),
+    "to_skimage_warp": Spec("images and other libraries", jaxtex.to_skimage_warp, {"H": ("matrix3", EYE)}),
+    "to_kornia_normalized": Spec(
+        "images and other libraries",
+        jaxtex.to_kornia_normalized,
+        {"H": ("matrix3", EYE)},
+        {"src_shape": ("size", (6, 5)), "dst_shape": ("size", (4, 3))},
+    ),
+    "from_kornia_normalized": Spec(
+        "images and other libraries",
+        jaxtex.from_kornia_normalized,
+        {"H_normalized": ("matrix3", EYE)},
+        {"src_shape": ("size", (6, 5)), "dst_shape": ("size", (4, 3))},
+    ),
+    "plane_homography": Spec(
+        "camera and scene",
+        lambda **kw: jaxtex.plane_homography(CAMERA, PLANE, **kw),
+        {},
+        {"texture_shape": ("size", (6, 5))},
+    ),
+    "PinholeCamera.from_pose": Spec(
+        "camera and scene",
+        jaxtex.PinholeCamera.from_pose,
+        {
+            "K": ("matrix3", np.diag(np.array([8.0, 8.0, 1.0], F))),
+            "R": ("matrix3", EYE),
+            "t": ("vector3", a(3)),
+        },
+    ),
+    "PinholeCamera.from_opencv": Spec(
+        "camera and scene",
+        jaxtex.PinholeCamera.from_opencv,
+        {
+            "K": ("matrix3", np.diag(np.array([8.0, 8.0, 1.0], F))),
+            "rvec": ("vector3", a(3)),
+            "tvec": ("vector3", a(3)),
+        },
     ),
 }
 
@@ -844,11 +911,6 @@ def test_an_unknown_option_word_is_refused_naming_the_option(word):
             jax.eval_shape(lambda uv, option=option: jaxtex.sample(IMAGE, uv, **{option: word}), a(2))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="owner `_projective.py` (no helper): an inf in H's last row makes w "
-    "infinite and the point 0, finite, so `valid` stays True against the docstring",
-)
 @settings(max_examples=10, deadline=None)
 @given(st.integers(0, 8), st.sampled_from([np.nan, np.inf, -np.inf]))
 def test_a_non_finite_entry_of_H_gives_valid_false(entry, value):

@@ -93,7 +93,8 @@ def test_an_empty_image_is_refused_naming_it():
 
 def test_a_channels_first_image_gets_a_warning_with_the_fix():
     for shape in [(3, 8, 8), (3, 8, 12), (1, 6, 9), (4, 5, 5)]:
-        with pytest.warns(UserWarning, match=r"looks channels-first.*jnp\.moveaxis\(image, 0, -1\)"):
+        hint = r"looks channels-first.*jaxtex\.channels_last\(image\).*jnp\.moveaxis\(image, 0, -1\)"
+        with pytest.warns(UserWarning, match=hint):
             jax.eval_shape(lambda image: jaxtex.warp_backward(image, jnp.eye(3), (4, 4)), jnp.zeros(shape))
     # Channels-last shapes, and the ambiguous (4, 256, 16) texture, stay silent.
     with warnings.catch_warnings():

@@ -342,7 +342,8 @@ BAD_INPUT = {
                lambda: jaxtex.sample(TEX, _UV4, filter="cubic")),
     "wrap": (ValueError, r"Unknown wrap='wrap'; supported: 'clamp', 'border', 'repeat', 'mirror'\.",
              lambda: jaxtex.remap(TEX, _UV4, wrap="wrap")),
-    "uint8": (TypeError, r"got dtype uint8; convert first, e.g. `image.astype\(jnp.float32\) / 255`",
+    "uint8": (TypeError, r"`texture`: expected floating-point arrays, got dtype uint8; convert first, e.g. "
+                         r"`jaxtex\.image_to_float\(texture\)`",
               lambda: jaxtex.sample((TEX * 100).astype(np.uint8), _UV4)),
     "float16": (TypeError, r"half precision \(float16\) is not supported.*astype\(jnp.float32\)",
                 lambda: jaxtex.remap(TEX.astype(np.float16), _UV4)),
@@ -350,7 +351,8 @@ BAD_INPUT = {
                     r"got shape \(3,\)", lambda: jaxtex.remap(TEX, _UV4, border=np.zeros(3))),
     "uv_to_pixel uv": (ValueError, r"`uv` must have shape \(\.\.\., 2\)",
                        lambda: jaxtex.uv_to_pixel(np.zeros((2, 3)), (HEIGHT, WIDTH))),
-    "pixel_to_uv shape": (ValueError, r"`shape` must be \(height, width\), got \(7, 11, 2\)",
+    "pixel_to_uv shape": (ValueError, r"`shape` must be \(height, width\), two positive ints, "
+                                      r"got \(7, 11, 2\)",
                           lambda: jaxtex.pixel_to_uv(_UV4, TEX.shape)),
 }  # fmt: skip
 

@@ -525,7 +525,8 @@ BAD_INPUT = {
                  (SMALL, H_SMALL[:2], SMALL_OUT), {}),
     "H (1, 3, 3)": (ValueError, r"`H` must have shape \(3, 3\), got shape \(1, 3, 3\)",
                     (SMALL, H_SMALL[None], SMALL_OUT), {}),
-    "uint8": (TypeError, r"got dtype uint8; convert first, e.g. `image.astype\(jnp.float32\) / 255`",
+    "uint8": (TypeError, r"`image`: expected floating-point arrays, got dtype uint8; convert first, e.g. "
+             r"`jaxtex\.image_to_float\(image\)`",
               ((SMALL * 255).astype(np.uint8), H_SMALL, SMALL_OUT), {}),
     "float16": (TypeError, r"half precision \(float16\) is not supported",
                 (SMALL.astype(np.float16), H_SMALL, SMALL_OUT), {}),
