@@ -156,6 +156,7 @@ class _Correspondences(NamedTuple):
     weights: Array
     init: Array | None
     finite: Array | bool = True
+    invalid: Array | bool = False  # a negative weight
 
     @property
     def dtype(self):
@@ -177,15 +178,15 @@ class _Correspondences(NamedTuple):
         return _Correspondences(src, dst, weights, init)
 
     def masked(self) -> "_Correspondences":
-        """Negative weights refused (`eqx.error_if`); non-finite points zeroed with weight 0, and flagged.
+        """Non-finite points zeroed with weight 0, and flagged; a negative weight flagged, all weights 0.
 
-        Non-finite input then runs on a harmless problem, so nothing
-        downstream sees NaN, and `finite` reports it.
+        Bad input then runs on a harmless problem, so nothing downstream
+        sees NaN, and `finite` and `invalid` report it (a returned status,
+        not `eqx.error_if`: see `report`).
         """
         src, dst, weights, init = self.src, self.dst, self.weights, self.init
-        weights = eqx.error_if(
-            weights, jnp.any(weights < 0), "`fit_homography(..., weights=...)` must be non-negative."
-        )
+        invalid = jnp.any(weights < 0)
+        weights = jnp.where(invalid, 0.0, weights)
         point_ok = jnp.all(jnp.isfinite(src), axis=1) & jnp.all(jnp.isfinite(dst), axis=1)
         point_ok = point_ok & jnp.isfinite(weights)
         finite = jnp.all(point_ok)
@@ -195,7 +196,7 @@ class _Correspondences(NamedTuple):
         src = jnp.where(point_ok[:, None], src, 0.0)
         dst = jnp.where(point_ok[:, None], dst, 0.0)
         weights = jnp.where(point_ok, weights, 0.0)
-        return _Correspondences(src, dst, weights, init, finite)
+        return _Correspondences(src, dst, weights, init, finite, invalid)
 
 
 class _Normalized(NamedTuple):
@@ -279,6 +280,7 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
     | NaN/inf in `src`, `dst`, `weights` or `init`             | `nonfinite_input`             | zeros     |
     | undetermined: < 4 points in general position (collinear, | `singular`                    | zeros     |
     | nearly collinear, repeated), zero total weight           |                               |           |
+    | a negative weight (the caller's mistake)                 | `invalid_weights`             | zeros     |
 
     `result` is a `jaxtex.FitResult` (compare `fit.result ==
     jaxtex.FitResult.successful`; `fit.result.message` explains). "Undetermined"
@@ -289,9 +291,13 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
     float64): beyond it half the digits of H are noise. So a configuration
     can be undetermined in float32 and fine in float64.
 
-    Negative weights are a caller's mistake: `eqx.error_if`. With
-    `throw=True`, any outcome other than `successful` raises (via
-    `eqx.error_if`, under jit too) with a message saying which."""
+    Negative weights are a caller's mistake, and still a returned status
+    (`invalid_weights`), not an exception: inside the compiled fit the
+    weights are never concrete (eager calls compile too), and a run-time
+    check would be a host callback, which keeps the program out of JAX's
+    persistent compilation cache. With `throw=True`, any outcome other than
+    `successful` raises (via `eqx.error_if`, under jit too) with a message
+    saying which."""
 
 
 def _messages(max_steps) -> dict[str, str]:
@@ -302,6 +308,7 @@ def _messages(max_steps) -> dict[str, str]:
         "(fewer than four points in general position with positive weight, e.g. (nearly) collinear).",
         not_converged=f"`fit_homography(..., max_steps={max_steps})` did not converge; increase `max_steps`.",
         failed="`fit_homography(...)`: the solver failed.",
+        invalid=dict(invalid_weights="`fit_homography(..., weights=...)` must be non-negative."),
     )
 
 
@@ -369,7 +376,8 @@ def fit_homography(
     delta, degenerate = polish(residuals, solution.value, default_rcond(data.dtype, rcond))
     H = chart.homography(delta)
     e2 = _pixel_errors(chart.normalized(delta), frame, loss)
-    result = result_code(jnp.all(jnp.isfinite(H)), solution.result, degenerate, data.finite)
+    invalid = ((data.invalid, FitResult.invalid_weights),)
+    result = result_code(jnp.all(jnp.isfinite(H)), solution.result, degenerate, data.finite, invalid)
     H = report(H, result, data.finite, degenerate, throw=throw, **_messages(max_steps))
     inliers = inlier_statistics(e2, data.weights, scale, result)
     return HomographyFit(H, _rms_error(e2, data), solution.stats["num_steps"], result, *inliers)

@@ -31,6 +31,8 @@ MESSAGES = {
     "nonfinite_input": "the input holds NaN or inf.",
     "nonfinite": "the fit diverged to a non-finite value.",
     "failed": "the solver failed.",
+    "invalid_weights": "some `weights` are negative; weights must be non-negative (0 drops a point).",
+    "invalid_init": "the start `init` is invalid: its radius must be positive.",
 }
 NAMES = tuple(MESSAGES)
 
@@ -50,7 +52,13 @@ _SHOWN = 8
 
 class FitResult(eqx.Module):
     """How a fit ended: `jaxtex.FitResult.successful`, `.nonlinear_max_steps_reached`, `.singular`,
-    `.nonfinite_input`, `.nonfinite` or `.failed` (the messages: `FitResult.MESSAGES`).
+    `.nonfinite_input`, `.nonfinite`, `.failed`, `.invalid_weights` or `.invalid_init` (the messages:
+    `FitResult.MESSAGES`).
+
+    `invalid_weights` (a negative weight) and `invalid_init` (a surface fit's
+    start with radius ≤ 0) are the caller's mistakes, reported as a status
+    rather than raised, so that a fit's program holds no host callback (see
+    `report` in `jaxtex/_least_squares.py`); `throw=True` raises them.
 
     Compare with `==` (an array of booleans, also under `jit` and `vmap`):
     `fit.result == jaxtex.FitResult.successful`. `name` and `message` give

@@ -226,32 +226,58 @@ def polish(residuals, delta, rcond, floor=0.0):
     return jnp.where(better & jnp.all(jnp.isfinite(polished)), polished, delta), degenerate
 
 
-def result_code(value_finite, solver_result, degenerate, finite) -> FitResult:
-    """The fit's `FitResult`: bad input, then an undetermined fit, a non-finite value, else the solver's.
+def result_code(value_finite, solver_result, degenerate, finite, invalid=()) -> FitResult:
+    """The `FitResult`: invalid values, bad input, an undetermined fit, a non-finite value, the solver's.
 
-    The one place where optimistix's results become jaxtex's.
+    `invalid`: pairs `(pred, FitResult.invalid_x)`, the caller's mistakes
+    found in the values (a negative weight, a start of radius ≤ 0); the
+    first that holds wins over every other outcome. The one place where
+    optimistix's results become jaxtex's.
     """
     result = FitResult.where(value_finite, FitResult.from_optimistix(solver_result), FitResult.nonfinite)
     result = FitResult.where(degenerate, FitResult.singular, result)
-    return FitResult.where(finite, result, FitResult.nonfinite_input)
+    result = FitResult.where(finite, result, FitResult.nonfinite_input)
+    for pred, item in reversed(tuple(invalid)):
+        result = FitResult.where(pred, item, result)
+    return result
+
+
+# The outcomes whose value is zeros: the data or the options gave no fit.
+NOTHING_FITTED = ("singular", "nonfinite_input", "invalid_weights", "invalid_init")
 
 
 def nothing_fitted(result: FitResult) -> Array:
-    """Whether the data gave no fit at all (`singular` or `nonfinite_input`): its value is zeros."""
-    return (result == FitResult.singular) | (result == FitResult.nonfinite_input)
+    """Whether the data gave no fit at all (`NOTHING_FITTED`: singular, non-finite input, invalid options)."""
+    nothing = jnp.array(False)
+    for name in NOTHING_FITTED:
+        nothing = nothing | (result == getattr(FitResult, name))
+    return nothing
 
 
-def report(fitted, result, finite, degenerate, *, throw, nonfinite, undetermined, not_converged, failed):
+def report(
+    fitted, result, finite, degenerate, *, throw, nonfinite, undetermined, not_converged, failed, invalid=None
+):
     """Zeros where the data gave no fit; with `throw`, the error for each failure.
 
     `fitted` is the fitted value: a homography, or any pytree of arrays (the
     fitted fields of a pose), every leaf of which becomes zeros. The four
     keyword messages are those of `eqx.error_if` for non-finite input, an
-    undetermined fit, `max_steps` reached and any other solver failure.
+    undetermined fit, `max_steps` reached and any other solver failure;
+    `invalid` maps `"invalid_weights"` / `"invalid_init"` to theirs.
+
+    **Cacheable programs.** Without `throw` a fit's program holds no
+    `eqx.error_if`: every failure, the caller's invalid values included, is
+    a returned `FitResult`. `eqx.error_if` is a host callback, and XLA
+    programs holding a host callback are never written to JAX's persistent
+    compilation cache; so the default fits are cached and `throw=True`
+    ones are not (measured on a warm cache: a first `fit_homography` took
+    13.7 s with the callback, 3.4 s without; see docs/scaling.md).
     """
     nothing = nothing_fitted(result)
     fitted = jax.tree_util.tree_map(lambda x: jnp.where(nothing, jnp.zeros_like(x), x), fitted)
     if throw:
+        for name, message in (invalid or {}).items():
+            fitted = eqx.error_if(fitted, result == getattr(FitResult, name), message)
         fitted = eqx.error_if(fitted, ~finite, nonfinite)
         fitted = eqx.error_if(fitted, finite & degenerate, undetermined)
         fitted = eqx.error_if(fitted, result == FitResult.nonlinear_max_steps_reached, not_converged)
@@ -285,7 +311,9 @@ OPTIONS_DOC = """- `weights`: `(N,)` non-negative weights (0 drops a point); def
       `verbose=True` to watch a long fit.
     - `max_steps`: solver step limit.
     - `rcond`: the degeneracy threshold on σ_min/σ_max of the Jacobian (default √ε).
-    - `throw`: raise (via `eqx.error_if`, under jit too) instead of returning a failure code."""
+    - `throw`: raise (via `eqx.error_if`, under jit too) instead of returning a failure code
+      (a program with `throw=True` holds a host callback and is not written to JAX's
+      persistent compilation cache; the default one is)."""
 
 JIT_DOC = """**Under your own `jax.jit`**, the string, int and bool options are static
     (they choose the program); numbers such as `scale` may be traced:

@@ -138,12 +138,17 @@ def _zero_nonfinite(tree):
     return jax.tree_util.tree_map(lambda x: jnp.where(jnp.isfinite(x), x, 0.0), tree)
 
 
-def _prepare(points, pixels, weights, camera, init, dtype, fn):
-    """Cast to `dtype`; mask non-finite points (zeroed, weight 0); the global finiteness flag."""
+def _prepare(points, pixels, weights, camera, init, dtype):
+    """Cast to `dtype`; mask non-finite points (zeroed, weight 0); the finiteness and negative-weight flags.
+
+    A negative weight (the caller's mistake) is a returned status, not
+    `eqx.error_if` (see `report`): all weights become 0, a harmless problem.
+    """
     points, pixels = points.astype(dtype), pixels.astype(dtype)
     n = points.shape[0]
     weights = jnp.ones((n,), dtype) if weights is None else weights.astype(dtype)
-    weights = eqx.error_if(weights, jnp.any(weights < 0), f"`{fn}(..., weights=...)` must be non-negative.")
+    negative = jnp.any(weights < 0)
+    weights = jnp.where(negative, 0.0, weights)
     camera = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), camera)
     init = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), init)
     point_ok = jnp.all(jnp.isfinite(points), axis=1) & jnp.all(jnp.isfinite(pixels), axis=1)
@@ -155,7 +160,7 @@ def _prepare(points, pixels, weights, camera, init, dtype, fn):
     points = jnp.where(point_ok[:, None], points, 0.0)
     pixels = jnp.where(point_ok[:, None], pixels, 0.0)
     weights = jnp.where(point_ok & finite, weights, 0.0)
-    return points, pixels, weights, _zero_nonfinite(camera), _zero_nonfinite(init), finite
+    return points, pixels, weights, _zero_nonfinite(camera), _zero_nonfinite(init), finite, negative
 
 
 def _project(camera: PinholeCamera, points):
@@ -186,13 +191,18 @@ def _fit_pixels(
 
 def _finish(
     fn, value, fitted, rebuild, e2, solution, degenerate, finite, weights, *, scale, throw, max_steps,
-    undetermined,
+    undetermined, invalid,
 ):  # fmt: skip
-    """Result code, zeros where undetermined, `throw`, inliers; the `PoseFit`."""
+    """Result code, zeros where undetermined, `throw`, inliers; the `PoseFit`.
+
+    `invalid`: `(negative weight, bad init)` flags, reported as `invalid_weights` / `invalid_init`.
+    """
     has_weight = jnp.sum(weights) > 0
     rms = safe_sqrt(safe_divide(jnp.sum(weights * e2), jnp.sum(weights)))
     rms = jnp.where(finite & has_weight, rms, jnp.inf)
-    result = result_code(_finite(fitted), solution.result, degenerate, finite)
+    negative, bad_init = invalid
+    flags = ((negative, FitResult.invalid_weights), (bad_init, FitResult.invalid_init))
+    result = result_code(_finite(fitted), solution.result, degenerate, finite, flags)
     fitted = report(
         fitted,
         result,
@@ -203,6 +213,10 @@ def _finish(
         undetermined=f"`{fn}(...)`: {undetermined}",
         not_converged=f"`{fn}(..., max_steps={max_steps})` did not converge; increase `max_steps`.",
         failed=f"`{fn}(...)`: the solver failed.",
+        invalid=dict(
+            invalid_weights=f"`{fn}(..., weights=...)` must be non-negative.",
+            invalid_init=f"`{fn}(..., init={type(value).__name__}(radius=...))` must be positive.",
+        ),
     )
     inliers = inlier_statistics(e2, weights, scale, result)
     return PoseFit(rebuild(value, fitted), rms, solution.stats["num_steps"], result, *inliers)
@@ -216,6 +230,8 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
     | not converged in `max_steps`           | `nonlinear_max_steps_reached` | last step     |
     | NaN/inf in any input                   | `nonfinite_input`             | zeros         |
     | undetermined (above), no total weight  | `singular`                    | zeros         |
+    | a negative weight                      | `invalid_weights`             | zeros         |
+    | `init` of radius ≤ 0 (surface fits)    | `invalid_init`                | zeros         |
 
     `result` is a `jaxtex.FitResult` (`fit.result.message` explains).
     "Undetermined" is measured on the fit itself: the Jacobian of the
@@ -225,7 +241,13 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
     the points behind the camera is a bad start, not an error. Gradients
     of the fitted value with respect to the points, pixels, weights and
     camera come from optimistix's implicit adjoint at the solution (the
-    start is held constant)."""
+    start is held constant).
+
+    The invalid values are the caller's mistakes, returned as a status (not
+    raised: inside the compiled fit they are never concrete, and a run-time
+    check is a host callback, which keeps the program out of JAX's
+    persistent compilation cache); `throw=True` raises every outcome other
+    than `successful`, these included, via `eqx.error_if`."""
 
 
 def _document(fn):
@@ -442,8 +464,8 @@ def fit_camera_pose(
     fn = "fit_camera_pose"
     max_steps = check_fit_options(robust, max_steps)
     points, pixels, weights, init, dtype = _checked_pose_inputs(points, pixels, camera, weights, init)
-    points, pixels, weights, (focal, principal), init, finite = _prepare(
-        points, pixels, weights, (camera.focal, camera.principal), init, dtype, fn
+    points, pixels, weights, (focal, principal), init, finite, negative = _prepare(
+        points, pixels, weights, (camera.focal, camera.principal), init, dtype
     )
     chart = _pose_chart(points, pixels, weights, focal, principal, init)
     delta, e2, solution, degenerate = _fit_pixels(
@@ -455,7 +477,7 @@ def fit_camera_pose(
         fn, value, value.world_from_camera, lambda v, fitted: PinholeCamera(v.focal, v.principal, fitted),
         e2, solution, degenerate, finite, weights, scale=scale, throw=throw, max_steps=max_steps,
         undetermined="the correspondences do not determine a pose (fewer than three non-collinear points "
-        "with positive weight).",
+        "with positive weight).", invalid=(negative, False),
     )  # fmt: skip
 
 
@@ -479,12 +501,9 @@ def _fit_surface(
         raise TypeError(f"`camera` must be a jaxtex.PinholeCamera, got {type(camera).__name__}.")
     arrays = [uv, pixels, *jax.tree_util.tree_leaves(camera), *jax.tree_util.tree_leaves(init)]
     dtype = float_dtype(*arrays, *([] if weights is None else [weights]))
-    uv, pixels, weights, camera, init, finite = _prepare(uv, pixels, weights, camera, init, dtype, fn)
-    init = eqx.error_if(
-        init,
-        finite & ~(init.radius > 0),
-        f"`{fn}(..., init={type(init).__name__}(radius=...))` must be positive.",
-    )
+    uv, pixels, weights, camera, init, finite, negative = _prepare(uv, pixels, weights, camera, init, dtype)
+    # A start of radius ≤ 0 is the caller's mistake: `invalid_init`, a status (see `report`).
+    bad_init = finite & ~(init.radius > 0)
     # The harmless problem of non-finite input needs a usable start too.
     init = eqx.tree_at(lambda s: s.radius, init, jnp.where(init.radius > 0, init.radius, 1.0))
     init = jax.lax.stop_gradient(init)
@@ -508,6 +527,7 @@ def _fit_surface(
     return _finish(
         fn, value, fitted, rebuild, e2, solution, degenerate, finite, weights,
         scale=scale, throw=throw, max_steps=max_steps, undetermined=undetermined,
+        invalid=(negative, bad_init),
     )  # fmt: skip
 
 
@@ -568,7 +588,7 @@ def fit_cylinder(
     - `uv`: `(N, 2)` texture coordinates of the points on the cylinder, N ≥ 4 (trace-time check).
     - `pixels`: `(N, 2)` their observed pixels `(x, y)`.
     - `camera`: the `jaxtex.PinholeCamera` that sees them (intrinsics and pose known).
-    - `init`: the starting `jaxtex.Cylinder` (radius > 0, else `eqx.error_if`); its height is kept.
+    - `init`: the starting `jaxtex.Cylinder` (radius > 0, else `invalid_init`); its height is kept.
     {options}
 
     **Returns:** a `jaxtex.PoseFit` whose `value` is the fitted `Cylinder`.
@@ -629,7 +649,7 @@ def fit_sphere(
     - `uv`: `(N, 2)` texture coordinates of the points on the sphere, N ≥ 3 (trace-time check).
     - `pixels`: `(N, 2)` their observed pixels `(x, y)`.
     - `camera`: the `jaxtex.PinholeCamera` that sees them (intrinsics and pose known).
-    - `init`: the starting `jaxtex.Sphere` (radius > 0, else `eqx.error_if`); its radius is kept.
+    - `init`: the starting `jaxtex.Sphere` (radius > 0, else `invalid_init`); its radius is kept.
     {options}
 
     **Returns:** a `jaxtex.PoseFit` whose `value` is the fitted `Sphere`.

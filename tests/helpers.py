@@ -204,3 +204,21 @@ def count_compiles():
         yield compiled
     finally:
         jax.monitoring.unregister_event_duration_listener(listen)
+
+
+def callback_primitives(jaxpr) -> set[str]:
+    """The names of the host-callback primitives (`pure_callback`, `debug_callback`, ...) anywhere in `jaxpr`.
+
+    Walks every sub-jaxpr (jit, cond, while, custom_jvp, ...): a program
+    holding one is never written to JAX's persistent compilation cache.
+    """
+    found = set()
+    for eqn in jaxpr.eqns:
+        if "callback" in eqn.primitive.name:
+            found.add(eqn.primitive.name)
+        for value in eqn.params.values():
+            for sub in value if isinstance(value, (list, tuple)) else [value]:
+                inner = getattr(sub, "jaxpr", sub)
+                if hasattr(inner, "eqns"):
+                    found |= callback_primitives(inner)
+    return found

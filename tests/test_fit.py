@@ -24,7 +24,7 @@ import skimage.data
 import skimage.filters
 import skimage.transform
 import torch
-from helpers import assert_dtype, assert_grad_matches_fd, assert_vmap_matches_loop
+from helpers import assert_dtype, assert_grad_matches_fd, assert_vmap_matches_loop, callback_primitives
 
 import jaxtex
 
@@ -334,12 +334,32 @@ def test_throw_raises_with_a_message_and_passes_good_fits():
         jax.block_until_ready(fit(line, project(H_TRUE, line), throw=True))
 
 
-def test_negative_weights_are_an_error():
+def test_negative_weights_are_a_returned_status_and_raise_with_throw():
+    # The caller's mistake, returned as `invalid_weights` with H = 0 (no host callback in
+    # the default program); `throw=True` (the program of the throw test) raises it.
     src, dst, _ = data(14)
     weights = np.ones(N)
     weights[4] = -1
-    with pytest.raises(Exception, match="non-negative"):
-        jax.block_until_ready(fit(src, dst, weights))
+    result = fit(src, dst, weights)
+    assert result.result == RESULTS.invalid_weights
+    assert np.all(np.asarray(result.H) == 0) and int(result.num_inliers) == 0
+    assert float(result.rms_error) == np.inf
+    assert "non-negative" in result.result.message
+    assert repr(result).startswith("HomographyFit(invalid_weights, ")
+    with pytest.raises(Exception, match=r"`fit_homography\(..., weights=...\)` must be non-negative"):
+        jax.block_until_ready(fit(src, dst, weights, throw=True))
+
+
+def test_the_default_fit_holds_no_host_callback():
+    # Traced only. A program holding a host callback (`eqx.error_if`) is never written to
+    # JAX's persistent compilation cache, so the default fits return every failure.
+    src, dst, _ = data(14)
+    for options in ({}, {"robust": "cauchy"}):
+        jaxpr = jax.make_jaxpr(functools.partial(jaxtex.fit_homography, **options))(src, dst)
+        assert callback_primitives(jaxpr.jaxpr) == set(), options
+    assert "callback" not in jax.jit(jaxtex.fit_homography).lower(src, dst).as_text()
+    thrown = jax.make_jaxpr(functools.partial(jaxtex.fit_homography, throw=True))(src, dst)
+    assert callback_primitives(thrown.jaxpr)  # the walk sees error_if's callback
 
 
 def test_init_and_max_steps():

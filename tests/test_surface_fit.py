@@ -22,6 +22,7 @@ from helpers import (
     assert_dtype,
     assert_eager_matches_jit,
     assert_vmap_matches_loop,
+    callback_primitives,
     frame,
     numerical_grad,
 )
@@ -446,15 +447,42 @@ def test_points_behind_the_camera_give_no_nan():
     assert np.isfinite(float(result.rms_error))
 
 
-def test_bad_values_are_errors():
+def test_bad_values_are_a_returned_status_and_raise_with_throw():
+    # A start of radius ≤ 0 and a negative weight are the caller's mistakes, returned as
+    # `invalid_init` / `invalid_weights` (zeros fitted, nothing raised): no host callback.
     truth = cylinder()
     uv = visible_uv(truth, 26)
-    with pytest.raises(Exception, match=r"init=Cylinder\(radius=...\)\)` must be positive"):
-        jax.block_until_ready(fit_cyl(uv, observe(truth, uv), eqx_replace_radius(truth, -1.0)))
+    negative_init = fit_cyl(uv, observe(truth, uv), eqx_replace_radius(truth, -1.0))
+    assert negative_init.result == RESULTS.invalid_init
+    assert float(negative_init.value.radius) == 0 and not np.any(np.asarray(negative_init.inliers))
+    assert "radius must be positive" in negative_init.result.message
     weights = np.ones(N)
     weights[2] = -1
+    negative_weight = fit_cyl(uv, observe(truth, uv), truth, weights)
+    assert negative_weight.result == RESULTS.invalid_weights
+    assert float(negative_weight.value.radius) == 0 and float(negative_weight.rms_error) == np.inf
+    # With `throw=True` (the float32 program of the throw test) they raise, in call syntax.
+    init32 = perturbed_cylinder(1, np.float32)
+    with pytest.raises(Exception, match=r"init=Cylinder\(radius=...\)\)` must be positive"):
+        bad_init = eqx_replace_radius(init32, -1.0)
+        jax.block_until_ready(fit_cyl(uv, observe(truth, uv), bad_init, dtype=np.float32, throw=True))
     with pytest.raises(Exception, match="non-negative"):
-        jax.block_until_ready(fit_cyl(uv, observe(truth, uv), truth, weights))
+        jax.block_until_ready(fit_cyl(uv, observe(truth, uv), init32, weights, dtype=np.float32, throw=True))
+
+
+def test_the_default_surface_fits_hold_no_host_callback():
+    # Traced only: a program with a host callback (`eqx.error_if`) never enters JAX's
+    # persistent compilation cache; the default fits report every failure as a status.
+    truth = cylinder()
+    uv = visible_uv(truth, 26)
+    pixels = observe(truth, uv)
+    jaxpr = jax.make_jaxpr(lambda u, p: jaxtex.fit_cylinder(u, p, camera(), init=truth))(uv, pixels)
+    assert callback_primitives(jaxpr.jaxpr) == set()
+    points, pix = cloud(24)
+    jaxpr = jax.make_jaxpr(lambda x, p: jaxtex.fit_camera_pose(x, p, camera()))(points, pix)
+    assert callback_primitives(jaxpr.jaxpr) == set()
+    thrown = jax.make_jaxpr(lambda u, p: jaxtex.fit_cylinder(u, p, camera(), init=truth, throw=True))
+    assert callback_primitives(thrown(uv, pixels).jaxpr)  # the walk sees error_if's callback
 
 
 def test_structural_mistakes_raise_at_trace_time():
