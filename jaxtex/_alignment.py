@@ -168,11 +168,12 @@ class _Fitted(NamedTuple):
     num_steps: Array  # (levels,), level 0 first
 
 
-def _coarse_to_fine(H, template, image, levels, *, solver, filter, max_steps, rcond) -> _Fitted:
+def _coarse_to_fine(H, template, image, levels, *, solver, filter, max_steps, rcond, verbose) -> _Fitted:
     """Fit each level from the coarsest, each starting from the last; polish and judge at level 0.
 
     The chart is the same at every level: it lives in the images' own
     normalized coordinates (`_image_normalization` of the full images).
+    `verbose`: each level's solver prints its steps, labelled with the level.
     """
     pyramid_t, pyramid_i = build_mipmap(template, levels=levels), build_mipmap(image, levels=levels)
     T_t = _image_normalization(template.shape[:2], H.dtype)
@@ -187,7 +188,9 @@ def _coarse_to_fine(H, template, image, levels, *, solver, filter, max_steps, rc
         # The start is held constant under autodiff (see `fit_homography`).
         chart = jax.lax.stop_gradient(HomographyChart.at(H, T_i, T_t))
         residuals = _photometric_residuals(chart, tmpl_k, img_k, to_level, from_level, filter)
-        solution = solve(residuals, solver, 8, max_steps=max_steps, dtype=H.dtype)
+        label = f"align_images level {k}" if verbose else None
+        level_solver = prepare_solver(solver, H.dtype, progress=label)
+        solution = solve(residuals, level_solver, 8, max_steps=max_steps, dtype=H.dtype)
         delta = solution.value
         if k == 0:
             # The residuals' rounding is relative to the images' values.
@@ -220,7 +223,7 @@ def _messages(max_steps) -> dict[str, str]:
     )
 
 
-@compile_once(static=("levels", "max_steps", "solver"))
+@compile_once(static=("levels", "max_steps", "solver", "verbose"))
 def align_images(
     template: Float[ArrayLike, "h w C"],
     image: Float[ArrayLike, "H W C"],
@@ -232,6 +235,7 @@ def align_images(
     max_steps: int = 32,
     rcond: float | None = None,
     throw: bool = False,
+    verbose: bool = False,
 ) -> AlignmentFit:
     """Direct photometric alignment: the homography `template_from_image` warping `image` onto `template`.
 
@@ -241,11 +245,10 @@ def align_images(
 
         min_H Σ_p m_p(H) ‖I(H⁻¹ p) − T(p)‖²,
 
-    with I(H⁻¹ p) and the coverage mask m from `jaxtex.warp_backward(image, H,
-    template.shape[:2], filter=filter, return_mask=True)`: pixels whose
-    preimage falls outside `image` (or behind) count for nothing, partially
-    covered ones in part. The mask is held constant in the Jacobian (as in
-    Lucas–Kanade), so the fit is not drawn to cover fewer pixels. Solved by
+    with I(H⁻¹ p) and the coverage mask m from `jaxtex.warp_backward(image, H, template.shape[:2],
+    filter=filter, return_mask=True)`: pixels whose preimage falls outside `image` (or behind)
+    count for nothing, partially covered ones in part. The mask is held constant in the
+    Jacobian (as in Lucas–Kanade), so the fit is not drawn to cover fewer pixels. Solved by
     `optimistix.least_squares` coarse to fine on both MIP pyramids (level k
     maps by `inv(base_from_level(template)) @ H₀ @ base_from_level(image)`,
     x₀ = (x_k + ½)·W₀/W_k − ½), each level starting from the previous fit;
@@ -260,11 +263,12 @@ def align_images(
     - `init`: `(3, 3)` starting `template_from_image` (default identity).
     - `levels`: pyramid levels to use (default: down to a coarsest side ≥ 16 px).
     - `filter`: the warp's filter (`"bilinear"`, `"bicubic"`, ...; see `warp_backward`).
-    - `solver`, `max_steps` (per level), `rcond`, `throw`: as in `jaxtex.fit_homography`.
+    - `solver`, `max_steps` (per level), `rcond`, `throw`, `verbose` (lines name their level): as in
+      `jaxtex.fit_homography`.
 
     **Under your own `jax.jit`**, the string, int and bool options are static:
     `jax.jit(functools.partial(jaxtex.align_images, filter="bicubic"))`, or
-    `jax.jit(jaxtex.align_images, static_argnames=("levels", "filter", "max_steps", "throw"))`
+    `jax.jit(jaxtex.align_images, static_argnames=("levels", "filter", "max_steps", "throw", "verbose"))`
     (a `solver` through `functools.partial`).
 
     **Returns:** a `jaxtex.AlignmentFit(H, rms_error, num_steps, result)`.
@@ -273,7 +277,7 @@ def align_images(
     finite = jnp.all(jnp.isfinite(template)) & jnp.all(jnp.isfinite(image)) & jnp.all(jnp.isfinite(H))
     H = jnp.where(finite, H, jnp.eye(3, dtype=H.dtype))
     rcond = default_rcond(H.dtype, rcond)
-    options = dict(solver=prepare_solver(solver, H.dtype), filter=filter, max_steps=max_steps, rcond=rcond)
+    options = dict(solver=solver, filter=filter, max_steps=max_steps, rcond=rcond, verbose=verbose)
     fitted = _coarse_to_fine(H, template, image, levels, **options)
     template, image = _zero_nonfinite(template), _zero_nonfinite(image)
     rms = _photometric_rms(template, image, fitted.H, filter, finite)

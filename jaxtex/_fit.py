@@ -258,6 +258,22 @@ def _residuals(chart: HomographyChart, frame: _Normalized, weights, *, loss, rob
     return residuals
 
 
+def _checked_options(loss, robust, max_steps, num_hypotheses) -> tuple[int, int]:
+    """Trace-time checks of the options: `(max_steps, num_hypotheses)` as ints."""
+    check_option("loss", loss, LOSSES)
+    return check_fit_options(robust, max_steps), check_positive_int("num_hypotheses", num_hypotheses)
+
+
+def _solve(chart, frame: _Normalized, data: _Correspondences, *, loss, robust, solver, max_steps, rcond,
+           verbose):  # fmt: skip
+    """Solve in the chart, then polish: `(solution, δ, degenerate)`; `verbose` prints each step."""
+    residuals = _residuals(chart, frame, data.weights, loss=loss, robust=robust)
+    solver = prepare_solver(solver, data.dtype, progress="fit_homography" if verbose else None)
+    solution = solve(residuals, solver, 8, max_steps=max_steps, dtype=data.dtype)
+    delta, degenerate = polish(residuals, solution.value, default_rcond(data.dtype, rcond))
+    return solution, delta, degenerate
+
+
 def _pixel_errors(G, frame: _Normalized, loss) -> Array:
     """Per-point squared errors eᵢ² in dst pixels² (the normalized errors over s_dst; symmetric: the mean)."""
     r = _point_residuals(G, frame.p, frame.q, loss, frame.ratio) / frame.s_dst
@@ -313,12 +329,12 @@ def _messages(max_steps) -> dict[str, str]:
 
 
 _JIT_DOC = jit_doc(
-    "fit_homography", 'robust="cauchy"', ("loss", "robust", "max_steps", "num_hypotheses", "throw")
+    "fit_homography", 'robust="cauchy"', ("loss", "robust", "max_steps", "num_hypotheses", "throw", "verbose")
 )
 _OUTCOMES_DOC += "\n\n    " + _JIT_DOC
 
 
-@compile_once(static=("max_steps", "num_hypotheses", "solver"))
+@compile_once(static=("max_steps", "num_hypotheses", "solver", "verbose"))
 @fill_docstring(outcomes=_OUTCOMES_DOC, options=OPTIONS_DOC)
 def fit_homography(
     src: Float[ArrayLike, "n 2"],
@@ -335,6 +351,7 @@ def fit_homography(
     key: PRNGKeyArray | None = None,
     rcond: float | None = None,
     throw: bool = False,
+    verbose: bool = False,
 ) -> HomographyFit:
     """Fit the homography `dst_from_src` to correspondences by minimizing the geometric error.
 
@@ -366,14 +383,11 @@ def fit_homography(
     **Returns:** a `jaxtex.HomographyFit` (H, errors, inliers, steps, result; printed as one line).
     """
     data = _Correspondences.checked(src, dst, weights, init).masked()
-    check_option("loss", loss, LOSSES)
-    max_steps = check_fit_options(robust, max_steps)
-    num_hypotheses = check_positive_int("num_hypotheses", num_hypotheses)
+    max_steps, num_hypotheses = _checked_options(loss, robust, max_steps, num_hypotheses)
     frame = _Normalized.of(data, scale)
     chart = _start(data, frame, robust=robust, key=key, num_hypotheses=num_hypotheses)
-    residuals = _residuals(chart, frame, data.weights, loss=loss, robust=robust)
-    solution = solve(residuals, prepare_solver(solver, data.dtype), 8, max_steps=max_steps, dtype=data.dtype)
-    delta, degenerate = polish(residuals, solution.value, default_rcond(data.dtype, rcond))
+    options = dict(loss=loss, robust=robust, solver=solver, max_steps=max_steps, rcond=rcond, verbose=verbose)
+    solution, delta, degenerate = _solve(chart, frame, data, **options)
     H = chart.homography(delta)
     e2 = _pixel_errors(chart.normalized(delta), frame, loss)
     invalid = ((data.invalid, FitResult.invalid_weights),)

@@ -134,11 +134,43 @@ class StopWhenStalled(optx.AbstractLeastSquaresSolver):
         return self.inner.postprocess(fn, y, aux, args, options, state, tags, result)
 
 
-def prepare_solver(solver, dtype):
-    """The solver to use: the default Levenberg–Marquardt, with the two fixes above for Gauss–Newton types."""
+def progress_printer(label: str) -> Callable[..., None]:
+    """An optimistix `verbose=` callable printing `label: step n, loss l` once per solver step.
+
+    optimistix's Gauss–Newton family calls it once per step with its state
+    as `name=(title, value)` keywords (`optimistix/_solver/gauss_newton.py`);
+    l is the loss ½‖r‖² of the step's proposal, r the fit's residual vector
+    (a rejected proposal prints a higher loss, and the next step retries).
+    Printed by `jax.debug.print`, from the runtime, under jit and vmap too;
+    a solver reporting other keywords prints those instead.
+    """
+
+    def verbose(**fields):
+        values = {name: value for name, (_, value) in fields.items()}
+        if "num_steps" in values and "loss_this_step" in values:
+            jax.debug.print(label + ": step {}, loss {}", values["num_steps"], values["loss_this_step"])
+        elif values:
+            jax.debug.print(label + ": " + ", ".join(f"{name} {{}}" for name in values), *values.values())
+
+    return verbose
+
+
+def prepare_solver(solver, dtype, *, progress: str | None = None):
+    """The solver to use: the default Levenberg–Marquardt, with the two fixes above for Gauss–Newton types.
+
+    `progress`: a label, to print each step (`progress_printer`) — the
+    `verbose=True` of every fit; `None` (the default) adds no operation.
+    """
     if solver is None:
         tol = default_tolerance(dtype)
         solver = optx.LevenbergMarquardt(rtol=tol, atol=tol)
+    if progress is not None:
+        if not hasattr(solver, "verbose"):
+            raise ValueError(
+                "`verbose=True` needs a solver with optimistix's `verbose` field, "
+                f"got {type(solver).__name__}."
+            )
+        solver = eqx.tree_at(lambda s: s.verbose, solver, progress_printer(progress))
     if isinstance(getattr(solver, "search", None), optx.ClassicalTrustRegion):
         solver = eqx.tree_at(lambda s: s.search, solver, TypedTrustRegion(solver.search))
     if isinstance(solver, optx.AbstractGaussNewton):
@@ -307,9 +339,13 @@ OPTIONS_DOC = """- `weights`: `(N,)` non-negative weights (0 drops a point); def
     - `scale`: the robust loss's scale c, in pixels (about twice the inlier noise); also
       sets the result's inlier threshold τ = 3c, robust loss or not.
     - `solver`: any optimistix least-squares solver (or minimiser); default
-      `optx.LevenbergMarquardt(rtol=√ε, atol=√ε)` of the dtype. Pass one with
-      `verbose=True` to watch a long fit.
+      `optx.LevenbergMarquardt(rtol=√ε, atol=√ε)` of the dtype.
     - `max_steps`: solver step limit.
+    - `verbose`: print each solver step's number and loss ½‖r‖² (of the weighted,
+      robustified residuals in the fit's chart), by `jax.debug.print`: under your own
+      jit and vmap too, and in order of execution. Static; off by default, when the
+      program holds no print at all. A printing program holds a host callback and is
+      not written to JAX's persistent compilation cache.
     - `rcond`: the degeneracy threshold on σ_min/σ_max of the Jacobian (default √ε).
     - `throw`: raise (via `eqx.error_if`, under jit too) instead of returning a failure code
       (a program with `throw=True` holds a host callback and is not written to JAX's

@@ -170,9 +170,13 @@ def _project(camera: PinholeCamera, points):
 
 
 def _fit_pixels(
-    model_pixels, num_params, pixels, weights, focal, *, robust, scale, solver, max_steps, rcond, dtype
-):
-    """Least squares in δ of the residuals (model_pixels(δ) − pixels)/f: (δ, eᵢ², solution, degenerate)."""
+    model_pixels, num_params, pixels, weights, focal, *, robust, scale, solver, max_steps, rcond, dtype,
+    progress,
+):  # fmt: skip
+    """Least squares in δ of the residuals (model_pixels(δ) − pixels)/f: (δ, eᵢ², solution, degenerate).
+
+    `progress`: the label of each step's printed line (`verbose=True`), or `None`.
+    """
     f = jax.lax.stop_gradient(safe_sqrt(jnp.abs(focal[0] * focal[1])))
     f = jnp.where(f > 0, f, 1.0)
     c2 = (jnp.asarray(scale, dtype) / f) ** 2
@@ -181,7 +185,8 @@ def _fit_pixels(
     def residuals(delta, args):
         return robust_weighted((model_pixels(delta) - pixels) / f, root_w, robust, c2)
 
-    solution = solve(residuals, prepare_solver(solver, dtype), num_params, max_steps=max_steps, dtype=dtype)
+    solver = prepare_solver(solver, dtype, progress=progress)
+    solution = solve(residuals, solver, num_params, max_steps=max_steps, dtype=dtype)
     rcond = default_rcond(dtype, rcond)
     delta, degenerate = polish(residuals, solution.value, rcond)
 
@@ -252,7 +257,7 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
 
 def _document(fn):
     """The shared fragments of a pose fit's docstring: outcomes, options, and how to jit `fn`."""
-    jit = jit_doc(fn.__name__, 'robust="huber"', ("robust", "max_steps", "throw"))
+    jit = jit_doc(fn.__name__, 'robust="huber"', ("robust", "max_steps", "throw", "verbose"))
     return fill_docstring(outcomes=_OUTCOMES_DOC + "\n\n    " + jit, options=OPTIONS_DOC)(fn)
 
 
@@ -385,7 +390,7 @@ class _PoseChart(eqx.Module):
 
 
 def _checked_pose_inputs(points, pixels, camera, weights, init):
-    """Shapes, types and the dtype (trace time): `(points, pixels, weights, init, dtype)`."""
+    """Shapes, types, the dtype (trace time), then `_prepare`: `(points, ..., finite, negative, dtype)`."""
     minimum, why = (3, "a pose has 6 degrees of freedom") if init is not None else (
         6,
         "the closed-form start is a DLT; pass `init` for fewer",
@@ -400,7 +405,8 @@ def _checked_pose_inputs(points, pixels, camera, weights, init):
     dtype = float_dtype(*arrays)
     if init is not None:
         init = as_shaped("init", init, (3, 4))
-    return points, pixels, weights, init, dtype
+    prepared = _prepare(points, pixels, weights, (camera.focal, camera.principal), init, dtype)
+    return (*prepared, dtype)
 
 
 def _pose_chart(points, pixels, weights, focal, principal, init) -> _PoseChart:
@@ -417,7 +423,7 @@ def _pose_chart(points, pixels, weights, focal, principal, init) -> _PoseChart:
     return _PoseChart(R0, c0, jnp.where(D > 0, D, 1.0))
 
 
-@compile_once(static=("max_steps", "solver"))
+@compile_once(static=("max_steps", "solver", "verbose"))
 @_document
 def fit_camera_pose(
     points: Float[ArrayLike, "n 3"],
@@ -432,6 +438,7 @@ def fit_camera_pose(
     max_steps: int = 64,
     rcond: float | None = None,
     throw: bool = False,
+    verbose: bool = False,
 ) -> PoseFit:
     """Fit a camera's pose to 3-D/2-D correspondences (resection with known intrinsics).
 
@@ -444,12 +451,11 @@ def fit_camera_pose(
 
     with the intrinsics of `camera` (its pose is ignored), in the chart
     R = R₀ exp([ω]×), c = c₀ + D t (D the RMS distance of the points from c₀).
-    Start: `init`; else a closed form from N ≥ 6 points, the better of the
-    calibrated DLT (general points) and the decomposed homography of the
-    points' plane (Zhang 2000; a planar target such as a chessboard). ≥ 3
-    non-collinear points determine the pose (up to the finitely many P3P
-    solutions: the fit is local, the start decides); collinear or repeated
-    points are `singular`.
+    Start: `init`; else a closed form from N ≥ 6 points, the better of the calibrated DLT
+    (general points) and the decomposed homography of the points' plane (Zhang 2000; a
+    planar target such as a chessboard). ≥ 3 non-collinear points determine the pose (up
+    to the finitely many P3P solutions: the fit is local, the start decides); collinear or
+    repeated points are `singular`.
 
     {outcomes}
 
@@ -463,14 +469,14 @@ def fit_camera_pose(
     """
     fn = "fit_camera_pose"
     max_steps = check_fit_options(robust, max_steps)
-    points, pixels, weights, init, dtype = _checked_pose_inputs(points, pixels, camera, weights, init)
-    points, pixels, weights, (focal, principal), init, finite, negative = _prepare(
-        points, pixels, weights, (camera.focal, camera.principal), init, dtype
+    points, pixels, weights, (focal, principal), init, finite, negative, dtype = _checked_pose_inputs(
+        points, pixels, camera, weights, init
     )
     chart = _pose_chart(points, pixels, weights, focal, principal, init)
     delta, e2, solution, degenerate = _fit_pixels(
         lambda delta: _project(chart.camera(delta, focal, principal), points), 6, pixels, weights, focal,
         robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
+        progress=fn if verbose else None,
     )  # fmt: skip
     value = chart.camera(delta, focal, principal)
     return _finish(
@@ -491,7 +497,7 @@ def _fit_surface(
 
     Checks first (trace time): the options, N ≥ `minimum` points, `init` a `kind`, the camera.
     """
-    robust, scale, solver, max_steps, rcond, throw = options
+    robust, scale, solver, max_steps, rcond, throw, verbose = options
     max_steps = check_fit_options(robust, max_steps)
     uv, pixels, weights = _check_points("uv", uv, pixels, weights, dim=2, minimum=minimum,
                                         why=f"{num_params} parameters")  # fmt: skip
@@ -516,6 +522,7 @@ def _fit_surface(
     delta, e2, solution, degenerate = _fit_pixels(
         model_pixels, num_params, pixels, weights, camera.focal,
         robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
+        progress=fn if verbose else None,
     )  # fmt: skip
     value = build(init, delta, s)
     fitted = (value.center, value.radius, value.world_from_local)
@@ -544,7 +551,7 @@ def _build_sphere(init, delta, s):
     return Sphere(init.center + s * delta[3:6], init.radius, init.world_from_local @ rotation_exp(delta[:3]))
 
 
-@compile_once(static=("max_steps", "solver"))
+@compile_once(static=("max_steps", "solver", "verbose"))
 @_document
 def fit_cylinder(
     uv: Float[ArrayLike, "n 2"],
@@ -559,6 +566,7 @@ def fit_cylinder(
     max_steps: int = 64,
     rcond: float | None = None,
     throw: bool = False,
+    verbose: bool = False,
 ) -> PoseFit:
     """Fit a cylinder's pose and radius to image points of known uv (a label on a can).
 
@@ -600,13 +608,13 @@ def fit_cylinder(
         num_params=7,
         build=_build_cylinder,
         size=lambda c: safe_sqrt(c.radius**2 + (c.height / 2) ** 2),
-        options=(robust, scale, solver, max_steps, rcond, throw),
+        options=(robust, scale, solver, max_steps, rcond, throw, verbose),
         undetermined="the points do not determine the cylinder (all at one u or one v, repeated, "
         "or fewer than four with positive weight).",
     )  # fmt: skip
 
 
-@compile_once(static=("max_steps", "solver"))
+@compile_once(static=("max_steps", "solver", "verbose"))
 @_document
 def fit_sphere(
     uv: Float[ArrayLike, "n 2"],
@@ -621,6 +629,7 @@ def fit_sphere(
     max_steps: int = 64,
     rcond: float | None = None,
     throw: bool = False,
+    verbose: bool = False,
 ) -> PoseFit:
     """Fit a sphere's centre and orientation to image points of known uv (a globe, a ball).
 
@@ -661,7 +670,7 @@ def fit_sphere(
         num_params=6,
         build=_build_sphere,
         size=lambda s: s.radius,
-        options=(robust, scale, solver, max_steps, rcond, throw),
+        options=(robust, scale, solver, max_steps, rcond, throw, verbose),
         undetermined="the points do not determine the sphere's pose (fewer than three distinct points "
         "with positive weight).",
     )  # fmt: skip

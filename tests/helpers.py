@@ -2,6 +2,7 @@
 
 import contextlib
 import functools
+import re
 
 import jax
 import jax.numpy as jnp
@@ -206,19 +207,13 @@ def count_compiles():
         jax.monitoring.unregister_event_duration_listener(listen)
 
 
-def callback_primitives(jaxpr) -> set[str]:
-    """The names of the host-callback primitives (`pure_callback`, `debug_callback`, ...) anywhere in `jaxpr`.
 
-    Walks every sub-jaxpr (jit, cond, while, custom_jvp, ...): a program
-    holding one is never written to JAX's persistent compilation cache.
+def host_callbacks(fn, *args) -> set[str]:
+    """The host callbacks (`eqx.error_if`, `jax.debug.print`, ...) in the program of `jax.jit(fn)(*args)`.
+
+    Read from the lowered StableHLO (lowered, not compiled: no XLA compile),
+    which holds every loop body, where a jaxpr keeps optimistix's loops
+    opaque. A program holding one is never written to JAX's persistent
+    compilation cache.
     """
-    found = set()
-    for eqn in jaxpr.eqns:
-        if "callback" in eqn.primitive.name:
-            found.add(eqn.primitive.name)
-        for value in eqn.params.values():
-            for sub in value if isinstance(value, (list, tuple)) else [value]:
-                inner = getattr(sub, "jaxpr", sub)
-                if hasattr(inner, "eqns"):
-                    found |= callback_primitives(inner)
-    return found
+    return set(re.findall(r"\w*callback\w*", jax.jit(fn).lower(*args).as_text()))

@@ -24,7 +24,7 @@ import skimage.data
 import skimage.filters
 import skimage.transform
 import torch
-from helpers import assert_dtype, assert_grad_matches_fd, assert_vmap_matches_loop, callback_primitives
+from helpers import assert_dtype, assert_grad_matches_fd, assert_vmap_matches_loop, host_callbacks
 
 import jaxtex
 
@@ -351,15 +351,12 @@ def test_negative_weights_are_a_returned_status_and_raise_with_throw():
 
 
 def test_the_default_fit_holds_no_host_callback():
-    # Traced only. A program holding a host callback (`eqx.error_if`) is never written to
+    # Lowered only. A program holding a host callback (`eqx.error_if`) is never written to
     # JAX's persistent compilation cache, so the default fits return every failure.
     src, dst, _ = data(14)
     for options in ({}, {"robust": "cauchy"}):
-        jaxpr = jax.make_jaxpr(functools.partial(jaxtex.fit_homography, **options))(src, dst)
-        assert callback_primitives(jaxpr.jaxpr) == set(), options
-    assert "callback" not in jax.jit(jaxtex.fit_homography).lower(src, dst).as_text()
-    thrown = jax.make_jaxpr(functools.partial(jaxtex.fit_homography, throw=True))(src, dst)
-    assert callback_primitives(thrown.jaxpr)  # the walk sees error_if's callback
+        assert host_callbacks(functools.partial(jaxtex.fit_homography, **options), src, dst) == set(), options
+    assert host_callbacks(functools.partial(jaxtex.fit_homography, throw=True), src, dst)  # error_if's
 
 
 def test_init_and_max_steps():

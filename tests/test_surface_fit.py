@@ -22,8 +22,8 @@ from helpers import (
     assert_dtype,
     assert_eager_matches_jit,
     assert_vmap_matches_loop,
-    callback_primitives,
     frame,
+    host_callbacks,
     numerical_grad,
 )
 
@@ -471,18 +471,18 @@ def test_bad_values_are_a_returned_status_and_raise_with_throw():
 
 
 def test_the_default_surface_fits_hold_no_host_callback():
-    # Traced only: a program with a host callback (`eqx.error_if`) never enters JAX's
+    # Lowered only: a program with a host callback (`eqx.error_if`) never enters JAX's
     # persistent compilation cache; the default fits report every failure as a status.
     truth = cylinder()
     uv = visible_uv(truth, 26)
     pixels = observe(truth, uv)
-    jaxpr = jax.make_jaxpr(lambda u, p: jaxtex.fit_cylinder(u, p, camera(), init=truth))(uv, pixels)
-    assert callback_primitives(jaxpr.jaxpr) == set()
+    assert host_callbacks(lambda u, p: jaxtex.fit_cylinder(u, p, camera(), init=truth), uv, pixels) == set()
     points, pix = cloud(24)
-    jaxpr = jax.make_jaxpr(lambda x, p: jaxtex.fit_camera_pose(x, p, camera()))(points, pix)
-    assert callback_primitives(jaxpr.jaxpr) == set()
-    thrown = jax.make_jaxpr(lambda u, p: jaxtex.fit_cylinder(u, p, camera(), init=truth, throw=True))
-    assert callback_primitives(thrown(uv, pixels).jaxpr)  # the walk sees error_if's callback
+    assert host_callbacks(lambda x, p: jaxtex.fit_camera_pose(x, p, camera()), points, pix) == set()
+    def thrown(u, p):
+        return jaxtex.fit_cylinder(u, p, camera(), init=truth, throw=True)
+
+    assert host_callbacks(thrown, uv, pixels)  # error_if's
 
 
 def test_structural_mistakes_raise_at_trace_time():
