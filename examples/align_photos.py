@@ -19,7 +19,6 @@ import argparse
 import imageio.v3 as iio
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 import skimage.data
 import skimage.transform
 from compilation_cache import add_cache_options, use_cache
@@ -34,7 +33,7 @@ MOVE = [[8.0, -5.0], [-4.0, 10.0], [12.0, 6.0], [-9.0, -3.0]]  # corner displace
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="align_photos.png", help="PNG file to write")
-    parser.add_argument("--verbose", action="store_true", help="print the solver's progress at each step")
+    parser.add_argument("--verbose", action="store_true", help="print each solver step, per pyramid level")
     add_cache_options(parser)
     args = parser.parse_args()
     use_cache(args)
@@ -59,10 +58,7 @@ def main() -> None:
     image = render(crop @ truth)
     image = image + np.random.default_rng(0).normal(0, 0.01, image.shape).astype(np.float32)
 
-    solver = None
-    if args.verbose:
-        solver = optx.LevenbergMarquardt(rtol=3e-4, atol=3e-4, verbose=True)
-    fit = jaxtex.align_images(jnp.asarray(template), jnp.asarray(image), levels=4, solver=solver)
+    fit = jaxtex.align_images(jnp.asarray(template), jnp.asarray(image), levels=4, verbose=args.verbose)
 
     def rms(H):
         warped, mask = jaxtex.warp_backward(jnp.asarray(image), H, SHAPE, wrap="clamp", return_mask=True)

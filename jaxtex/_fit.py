@@ -13,6 +13,7 @@ data determine H at all; an undetermined fit returns `FitResult.singular`
 and the zero matrix, never a plausible-looking H.
 """
 
+import itertools
 from typing import NamedTuple
 
 import equinox as eqx
@@ -53,6 +54,18 @@ from ._projective import (
 
 LOSSES = ("transfer", "symmetric")
 
+# Up to this many points, whether the data determine H is decided exactly:
+# some 4 of them with positive weight and no three collinear (in src and in
+# dst, to `quad_is_valid`'s tolerance of 64 ε) — C(8, 4) = 70 closed forms,
+# less work than the Jacobian's SVD. Beyond it, by the Jacobian's rcond.
+SUBSET_RULE_UP_TO = 8
+
+# The robust start draws its hypotheses in chunks of this many (one vmapped
+# batch per round of its while loop): enough that a typical inlier ratio
+# (k ≈ 10 at w = 0.8, 19 at w = 0.7, for confidence 0.995) needs one round,
+# few enough that a round is cheap when k is small.
+HYPOTHESIS_CHUNK = 64
+
 
 # ------------------------------------------------------------ point residuals
 
@@ -71,38 +84,76 @@ def _point_residuals(G, p, q, loss, ratio):
     return jnp.concatenate([forward, backward], axis=1)
 
 
-def _hypotheses(p, q, weights, key, num_hypotheses, threshold2):
-    """The best of `num_hypotheses` minimal 4-point homographies and the all-point DLT (MSAC).
+def _msac_score(G, p, q, weights, threshold2):
+    """MSAC's truncated loss Σ wᵢ min(eᵢ², τ²) of one hypothesis (inf if unusable), and its inlier count."""
+    mapped, valid = apply_homography(G, p, return_valid=True)
+    e2 = jnp.sum((mapped - q) ** 2, axis=1)
+    ok = valid & jnp.isfinite(e2)
+    usable = jnp.all(jnp.isfinite(G)) & jnp.any(G != 0)
+    loss = jnp.sum(weights * jnp.where(ok, jnp.minimum(e2, threshold2), threshold2))
+    inliers = jnp.sum(ok & (e2 <= threshold2) & (weights > 0), dtype=jnp.int32)
+    return jnp.where(usable, loss, jnp.inf), jnp.where(usable, inliers, 0)
+
+
+def hypotheses_needed(num_inliers, num_points, confidence) -> Array:
+    """The RANSAC bound k = log(1 − confidence) / log(1 − w⁴), w = num_inliers / num_points.
+
+    The number of 4-point samples after which one free of outliers has been
+    drawn with probability `confidence`, at inlier ratio w (Fischler &
+    Bolles 1981; Hartley & Zisserman §4.7.1, eq. 4.18). inf for w = 0, 0 for
+    w = 1. A documented internal, tested on its own.
+    """
+    w = safe_divide(num_inliers.astype(confidence.dtype), num_points, fallback=0.0)
+    w4 = jnp.clip(w, 0.0, 1.0) ** 4
+    all_in = w4 >= 1
+    k = safe_divide(jnp.log1p(-confidence), jnp.log1p(-jnp.where(all_in, 0.5, w4)), fallback=jnp.inf)
+    return jnp.where(all_in, 0.0, k)
+
+
+def msac_start(p, q, weights, key, max_hypotheses, threshold2, confidence):
+    """The best by MSAC score of the DLT and up to `max_hypotheses` minimal homographies: `(G, drawn)`.
 
     Each hypothesis is the exact homography of 4 correspondences drawn
     without replacement with probability ∝ weight (Gumbel top-k, the
     Plackett–Luce sampler), by the closed form `quad_to_quad`, oriented so
-    that its 4 source points lie in front. Each is scored by the truncated
+    that its 4 source points lie in front, and scored by the truncated
     quadratic loss Σ wᵢ min(eᵢ², τ²) of MSAC (Torr & Zisserman 2000), points
-    that map behind counting τ²; the lowest score wins. All in parallel: a
-    fixed amount of work, no data-dependent loop.
+    that map behind counting τ²; the lowest score wins. Adaptive, as
+    RANSAC's count: chunks of `HYPOTHESIS_CHUNK` (static shapes) are drawn
+    in a `lax.while_loop` until `drawn` reaches the bound of
+    `hypotheses_needed` at the best hypothesis's inlier ratio (inliers eᵢ ≤
+    τ), or `max_hypotheses`. The inputs are held constant (the start has no
+    derivative). A documented internal, tested on its own.
     """
+    p, q, weights = jax.lax.stop_gradient((p, q, weights))
     n = p.shape[0]
+    chunk = min(HYPOTHESIS_CHUNK, max_hypotheses)
     log_w = jnp.where(weights > 0, jnp.log(jnp.where(weights > 0, weights, 1.0)), -jnp.inf)
-    scores = jax.random.gumbel(key, (num_hypotheses, n), p.dtype) + log_w[None, :]
-    _, index = jax.lax.top_k(scores, 4)
+    num_points = jnp.sum(weights > 0)
 
     def minimal(idx):
-        G = quad_to_quad(p[idx], q[idx])
-        return orient_homography(G, p[idx])
+        return orient_homography(quad_to_quad(p[idx], q[idx]), p[idx])
 
-    candidates = jax.vmap(minimal)(index)
+    def draw(state):
+        round_, drawn, best, best_loss, best_inliers = state
+        scores = jax.random.gumbel(jax.random.fold_in(key, round_), (chunk, n), p.dtype) + log_w[None, :]
+        candidates = jax.vmap(minimal)(jax.lax.top_k(scores, 4)[1])
+        loss, inliers = jax.vmap(lambda G: _msac_score(G, p, q, weights, threshold2))(candidates)
+        loss = jnp.where(drawn + jnp.arange(chunk) < max_hypotheses, loss, jnp.inf)  # past the maximum
+        i = jnp.argmin(loss)
+        better = loss[i] < best_loss
+        best = jnp.where(better, candidates[i], best)
+        best_inliers = jnp.where(better, inliers[i], best_inliers)
+        return round_ + 1, drawn + chunk, best, jnp.minimum(loss[i], best_loss), best_inliers
+
+    def more(state):
+        _, drawn, _, _, best_inliers = state
+        return (drawn < max_hypotheses) & (drawn < hypotheses_needed(best_inliers, num_points, confidence))
+
     dlt = homography_from_points(p, q, weights=weights)
-    candidates = jnp.concatenate([dlt[None], candidates], axis=0)
-
-    def score(G):
-        mapped, valid = apply_homography(G, p, return_valid=True)
-        e2 = jnp.sum((mapped - q) ** 2, axis=1)
-        e2 = jnp.where(valid & jnp.isfinite(e2), jnp.minimum(e2, threshold2), threshold2)
-        usable = jnp.all(jnp.isfinite(G)) & jnp.any(G != 0)
-        return jnp.where(usable, jnp.sum(weights * e2), jnp.inf)
-
-    return candidates[jnp.argmin(jax.vmap(score)(candidates))]
+    state = (jnp.int32(0), jnp.int32(0), dlt, *_msac_score(dlt, p, q, weights, threshold2))
+    _, drawn, best, _, _ = jax.lax.while_loop(more, draw, state)
+    return best, jnp.minimum(drawn, max_hypotheses)
 
 
 class HomographyFit(eqx.Module):
@@ -228,7 +279,7 @@ class _Normalized(NamedTuple):
         return _Normalized(p, q, T_src, T_dst, s_dst, ratio, c2)
 
 
-def _start(data: _Correspondences, frame: _Normalized, *, robust, key, num_hypotheses) -> HomographyChart:
+def _start(data: _Correspondences, frame: _Normalized, *, robust, key, num_hypotheses, confidence):
     """The chart centred on the start: `init`, the DLT (`robust=None`), or the MSAC winner.
 
     Held constant under autodiff, like the normalization (a start at a
@@ -242,7 +293,8 @@ def _start(data: _Correspondences, frame: _Normalized, *, robust, key, num_hypot
     else:
         key = jax.random.key(0) if key is None else key
         threshold2 = INLIER_THRESHOLD_IN_SCALES**2 * frame.c2
-        G0 = _hypotheses(frame.p, frame.q, data.weights, key, num_hypotheses, threshold2)
+        confidence = jnp.asarray(confidence, data.dtype)
+        G0, _ = msac_start(frame.p, frame.q, data.weights, key, num_hypotheses, threshold2, confidence)
         chart = HomographyChart.at_normalized(G0, frame.T_src, frame.T_dst)
     return jax.lax.stop_gradient(chart)
 
@@ -266,12 +318,39 @@ def _checked_options(loss, robust, max_steps, num_hypotheses) -> tuple[int, int]
 
 def _solve(chart, frame: _Normalized, data: _Correspondences, *, loss, robust, solver, max_steps, rcond,
            verbose):  # fmt: skip
-    """Solve in the chart, then polish: `(solution, δ, degenerate)`; `verbose` prints each step."""
+    """Solve in the chart, then polish: `(solution, δ, degenerate)`; `verbose` prints each step.
+
+    Degenerate: for N ≤ `SUBSET_RULE_UP_TO`, no 4 points determine H
+    (`minimal_subset_determined`); beyond, the polish's σ_min ≤ rcond·σ_max.
+    """
     residuals = _residuals(chart, frame, data.weights, loss=loss, robust=robust)
     solver = prepare_solver(solver, data.dtype, progress="fit_homography" if verbose else None)
     solution = solve(residuals, solver, 8, max_steps=max_steps, dtype=data.dtype)
     delta, degenerate = polish(residuals, solution.value, default_rcond(data.dtype, rcond))
+    if frame.p.shape[0] <= SUBSET_RULE_UP_TO:
+        degenerate = ~minimal_subset_determined(frame.p, frame.q, data.weights)
     return solution, delta, degenerate
+
+
+def minimal_subset_determined(p, q, weights) -> Array:
+    """Whether some 4 of the points, all of positive weight, determine a homography exactly.
+
+    Four correspondences determine H iff no three of the four src points and
+    no three of the dst points are collinear; `quad_to_quad` tests this, to
+    `quad_is_valid`'s tolerance (the sine of a turn ≤ 64 ε), and returns
+    the zero matrix otherwise. The test is relative (a sine), so it is the
+    same in pixels and in the normalized frame, and it is independent of how
+    well conditioned the solve is: a minimal problem in general position is
+    determined however badly its Jacobian is conditioned. All C(N, 4)
+    subsets in parallel (N ≤ `SUBSET_RULE_UP_TO`, static).
+    """
+    subsets = jnp.array(list(itertools.combinations(range(p.shape[0]), 4)))
+
+    def determines(idx):
+        G = quad_to_quad(p[idx], q[idx])
+        return jnp.all(weights[idx] > 0) & jnp.all(jnp.isfinite(G)) & jnp.any(G != 0)
+
+    return jnp.any(jax.vmap(determines)(subsets))
 
 
 def _pixel_errors(G, frame: _Normalized, loss) -> Array:
@@ -300,12 +379,21 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
 
     `result` is a `jaxtex.FitResult` (compare `fit.result ==
     jaxtex.FitResult.successful`; `fit.result.message` explains). "Undetermined"
-    is measured where it matters, on the fit itself: the Jacobian J (in the
-    normalized chart, robust weights applied) at the solution has
-    σ_min(J) ≤ `rcond` · σ_max(J) — the data cannot pin down some direction
-    of H. `rcond` defaults to √ε (3e-4 in float32, 1.5e-8 in
-    float64): beyond it half the digits of H are noise. So a configuration
-    can be undetermined in float32 and fine in float64.
+    is decided by one of two rules, by the (static) number of points N:
+
+    - N ≤ 8 (`SUBSET_RULE_UP_TO`): exactly. H is determined iff some 4
+      points of positive weight have no three collinear, in `src` and in
+      `dst`, to `quad_is_valid`'s tolerance (the sine of a turn ≤ 64 ε): the
+      closed form `quad_to_quad` of those four exists. So a minimal or
+      near-minimal problem in general position gets its H however badly
+      conditioned it is (its H is then sensitive to noise, as OpenCV's).
+    - N > 8: on the fit itself. The Jacobian J (in the normalized chart,
+      robust weights applied) at the solution has σ_min(J) ≤ `rcond` ·
+      σ_max(J): the data cannot pin down some direction of H. `rcond`
+      defaults to √ε (3e-4 in float32, 1.5e-8 in float64): beyond it half
+      the digits of H are noise. So a configuration can be undetermined in
+      float32 and fine in float64. (For N ≤ 8, `rcond` only truncates the
+      polishing step.)
 
     Negative weights are a caller's mistake, and still a returned status
     (`invalid_weights`), not an exception: inside the compiled fit the
@@ -347,7 +435,8 @@ def fit_homography(
     scale: float | Float[ArrayLike, ""] = 1.0,
     solver: optx.AbstractLeastSquaresSolver | optx.AbstractMinimiser | None = None,
     max_steps: int = 64,
-    num_hypotheses: int = 128,
+    num_hypotheses: int = 2000,
+    confidence: float | Float[ArrayLike, ""] = 0.995,
     key: PRNGKeyArray | None = None,
     rcond: float | None = None,
     throw: bool = False,
@@ -355,22 +444,21 @@ def fit_homography(
 ) -> HomographyFit:
     """Fit the homography `dst_from_src` to correspondences by minimizing the geometric error.
 
-    The geometric errors of Hartley & Zisserman (*Multiple View Geometry*, 2nd
-    ed., §4.2.2): "transfer", the maximum-likelihood H when only `dst` is noisy
-    (Gaussian; the error OpenCV's `findHomography` refines), and "symmetric",
-    a common choice when both are noisy:
+    The geometric errors of Hartley & Zisserman (*Multiple View Geometry*, 2nd ed., §4.2.2):
+    "transfer", the maximum-likelihood H when only `dst` is noisy (Gaussian; the error OpenCV's
+    `findHomography` refines), and "symmetric", a common choice when both are noisy:
 
         transfer:   min_H Σᵢ wᵢ ρ(|π(H pᵢ) − qᵢ|²),
         symmetric:  min_H Σᵢ wᵢ ρ(|π(H pᵢ) − qᵢ|² + |π(H⁻¹ qᵢ) − pᵢ|²),
 
-    π the perspective division, ρ(s) = s or a robust loss with scale c: Huber
-    ρ(s) = s for s ≤ c², 2c√s − c² beyond; Cauchy ρ(s) = c² log(1 + s/c²),
-    entering as rᵢ ↦ rᵢ √(ρ(sᵢ)/sᵢ). Solved by `optimistix.least_squares` in
-    the chart of `jaxtex/_homography_chart.py`, from `init`; else from the
-    normalized DLT (`jaxtex.homography_from_points`) for `robust=None`; else
-    from the best by MSAC score (threshold 3·`scale`) of the DLT and
-    `num_hypotheses` exact 4-point homographies of random subsets drawn with
-    `key` (RANSAC-style, a fixed amount of work).
+    π the perspective division, ρ(s) = s or a robust loss with scale c: Huber ρ(s) = s for
+    s ≤ c², 2c√s − c² beyond; Cauchy ρ(s) = c² log(1 + s/c²), entering as rᵢ ↦ rᵢ √(ρ(sᵢ)/sᵢ).
+    Solved by `optimistix.least_squares` in the chart of `jaxtex/_homography_chart.py`, from
+    `init`; else from the normalized DLT (`jaxtex.homography_from_points`) for `robust=None`;
+    else from the best by MSAC score (threshold 3·`scale`) of the DLT and exact 4-point
+    homographies of random subsets drawn with `key`, as many as RANSAC's bound
+    log(1 − `confidence`)/log(1 − w⁴) at the best inlier ratio w seen so far, at most
+    `num_hypotheses` (drawn 64 at a time).
 
     {outcomes}
 
@@ -378,14 +466,15 @@ def fit_homography(
     - `src`, `dst`: `(N, 2)` pixel points, N ≥ 4 (trace-time check); `init`: `(3, 3)` start `dst_from_src`.
     - `loss`: `"transfer"` or `"symmetric"`.
     {options}
-    - `num_hypotheses`, `key`: the robust start's sample count and PRNG key (default `jax.random.key(0)`).
+    - `num_hypotheses`, `confidence`, `key`: the robust start's maximum sample count (static), the
+      probability of drawing an outlier-free sample (traced), its PRNG key (default `jax.random.key(0)`).
 
     **Returns:** a `jaxtex.HomographyFit` (H, errors, inliers, steps, result; printed as one line).
     """
     data = _Correspondences.checked(src, dst, weights, init).masked()
     max_steps, num_hypotheses = _checked_options(loss, robust, max_steps, num_hypotheses)
     frame = _Normalized.of(data, scale)
-    chart = _start(data, frame, robust=robust, key=key, num_hypotheses=num_hypotheses)
+    chart = _start(data, frame, robust=robust, key=key, num_hypotheses=num_hypotheses, confidence=confidence)
     options = dict(loss=loss, robust=robust, solver=solver, max_steps=max_steps, rcond=rcond, verbose=verbose)
     solution, delta, degenerate = _solve(chart, frame, data, **options)
     H = chart.homography(delta)

@@ -489,7 +489,7 @@ def test_align_images_recovers_a_known_homography_to_a_tenth_of_a_pixel():
 def test_fit_result_items_print_their_names_and_carry_fit_messages():
     R = jaxtex.FitResult
     names = ("successful", "nonlinear_max_steps_reached", "singular", "nonfinite_input", "nonfinite")
-    for name in names + ("failed",):
+    for name in names + ("failed", "invalid_weights", "invalid_init"):
         item = getattr(R, name)
         assert repr(item) == f"FitResult.{name}" and item.name == name
         assert item.message == R.MESSAGES[name] and item.message.endswith(".")
