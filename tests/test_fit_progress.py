@@ -106,7 +106,9 @@ def test_every_fit_holds_the_print_only_with_verbose(capsys):
     }
     for name, call in calls.items():
         assert host_callbacks(functools.partial(call, verbose=True)), name
-        # The default: no print, indeed no host callback of any kind.
-        assert host_callbacks(call) == set(), name
+    # The default: no print, indeed no host callback of any kind (the other three fits'
+    # default programs are checked in tests/test_fit.py and tests/test_surface_fit.py).
+    for name in ("fit_sphere", "align_images"):
+        assert host_callbacks(calls[name]) == set(), name
     jax.effects_barrier()
     assert capsys.readouterr().out == ""  # tracing prints nothing either
