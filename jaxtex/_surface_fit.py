@@ -138,12 +138,17 @@ def _zero_nonfinite(tree):
     return jax.tree_util.tree_map(lambda x: jnp.where(jnp.isfinite(x), x, 0.0), tree)
 
 
-def _prepare(points, pixels, weights, camera, init, dtype, fn):
-    """Cast to `dtype`; mask non-finite points (zeroed, weight 0); the global finiteness flag."""
+def _prepare(points, pixels, weights, camera, init, dtype):
+    """Cast to `dtype`; mask non-finite points (zeroed, weight 0); the finiteness and negative-weight flags.
+
+    A negative weight (the caller's mistake) is a returned status, not
+    `eqx.error_if` (see `report`): all weights become 0, a harmless problem.
+    """
     points, pixels = points.astype(dtype), pixels.astype(dtype)
     n = points.shape[0]
     weights = jnp.ones((n,), dtype) if weights is None else weights.astype(dtype)
-    weights = eqx.error_if(weights, jnp.any(weights < 0), f"`{fn}(..., weights=...)` must be non-negative.")
+    negative = jnp.any(weights < 0)
+    weights = jnp.where(negative, 0.0, weights)
     camera = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), camera)
     init = jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype), init)
     point_ok = jnp.all(jnp.isfinite(points), axis=1) & jnp.all(jnp.isfinite(pixels), axis=1)
@@ -155,7 +160,7 @@ def _prepare(points, pixels, weights, camera, init, dtype, fn):
     points = jnp.where(point_ok[:, None], points, 0.0)
     pixels = jnp.where(point_ok[:, None], pixels, 0.0)
     weights = jnp.where(point_ok & finite, weights, 0.0)
-    return points, pixels, weights, _zero_nonfinite(camera), _zero_nonfinite(init), finite
+    return points, pixels, weights, _zero_nonfinite(camera), _zero_nonfinite(init), finite, negative
 
 
 def _project(camera: PinholeCamera, points):
@@ -165,9 +170,13 @@ def _project(camera: PinholeCamera, points):
 
 
 def _fit_pixels(
-    model_pixels, num_params, pixels, weights, focal, *, robust, scale, solver, max_steps, rcond, dtype
-):
-    """Least squares in δ of the residuals (model_pixels(δ) − pixels)/f: (δ, eᵢ², solution, degenerate)."""
+    model_pixels, num_params, pixels, weights, focal, *, robust, scale, solver, max_steps, rcond, dtype,
+    progress,
+):  # fmt: skip
+    """Least squares in δ of the residuals (model_pixels(δ) − pixels)/f: (δ, eᵢ², solution, degenerate).
+
+    `progress`: the label of each step's printed line (`verbose=True`), or `None`.
+    """
     f = jax.lax.stop_gradient(safe_sqrt(jnp.abs(focal[0] * focal[1])))
     f = jnp.where(f > 0, f, 1.0)
     c2 = (jnp.asarray(scale, dtype) / f) ** 2
@@ -176,7 +185,8 @@ def _fit_pixels(
     def residuals(delta, args):
         return robust_weighted((model_pixels(delta) - pixels) / f, root_w, robust, c2)
 
-    solution = solve(residuals, prepare_solver(solver, dtype), num_params, max_steps=max_steps, dtype=dtype)
+    solver = prepare_solver(solver, dtype, progress=progress)
+    solution = solve(residuals, solver, num_params, max_steps=max_steps, dtype=dtype)
     rcond = default_rcond(dtype, rcond)
     delta, degenerate = polish(residuals, solution.value, rcond)
 
@@ -186,13 +196,18 @@ def _fit_pixels(
 
 def _finish(
     fn, value, fitted, rebuild, e2, solution, degenerate, finite, weights, *, scale, throw, max_steps,
-    undetermined,
+    undetermined, invalid,
 ):  # fmt: skip
-    """Result code, zeros where undetermined, `throw`, inliers; the `PoseFit`."""
+    """Result code, zeros where undetermined, `throw`, inliers; the `PoseFit`.
+
+    `invalid`: `(negative weight, bad init)` flags, reported as `invalid_weights` / `invalid_init`.
+    """
     has_weight = jnp.sum(weights) > 0
     rms = safe_sqrt(safe_divide(jnp.sum(weights * e2), jnp.sum(weights)))
     rms = jnp.where(finite & has_weight, rms, jnp.inf)
-    result = result_code(_finite(fitted), solution.result, degenerate, finite)
+    negative, bad_init = invalid
+    flags = ((negative, FitResult.invalid_weights), (bad_init, FitResult.invalid_init))
+    result = result_code(_finite(fitted), solution.result, degenerate, finite, flags)
     fitted = report(
         fitted,
         result,
@@ -203,6 +218,10 @@ def _finish(
         undetermined=f"`{fn}(...)`: {undetermined}",
         not_converged=f"`{fn}(..., max_steps={max_steps})` did not converge; increase `max_steps`.",
         failed=f"`{fn}(...)`: the solver failed.",
+        invalid=dict(
+            invalid_weights=f"`{fn}(..., weights=...)` must be non-negative.",
+            invalid_init=f"`{fn}(..., init={type(value).__name__}(radius=...))` must be positive.",
+        ),
     )
     inliers = inlier_statistics(e2, weights, scale, result)
     return PoseFit(rebuild(value, fitted), rms, solution.stats["num_steps"], result, *inliers)
@@ -216,6 +235,8 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
     | not converged in `max_steps`           | `nonlinear_max_steps_reached` | last step     |
     | NaN/inf in any input                   | `nonfinite_input`             | zeros         |
     | undetermined (above), no total weight  | `singular`                    | zeros         |
+    | a negative weight                      | `invalid_weights`             | zeros         |
+    | `init` of radius ≤ 0 (surface fits)    | `invalid_init`                | zeros         |
 
     `result` is a `jaxtex.FitResult` (`fit.result.message` explains).
     "Undetermined" is measured on the fit itself: the Jacobian of the
@@ -225,12 +246,18 @@ _OUTCOMES_DOC = """Outcomes (`result`, all under jit and vmap):
     the points behind the camera is a bad start, not an error. Gradients
     of the fitted value with respect to the points, pixels, weights and
     camera come from optimistix's implicit adjoint at the solution (the
-    start is held constant)."""
+    start is held constant).
+
+    The invalid values are the caller's mistakes, returned as a status (not
+    raised: inside the compiled fit they are never concrete, and a run-time
+    check is a host callback, which keeps the program out of JAX's
+    persistent compilation cache); `throw=True` raises every outcome other
+    than `successful`, these included, via `eqx.error_if`."""
 
 
 def _document(fn):
     """The shared fragments of a pose fit's docstring: outcomes, options, and how to jit `fn`."""
-    jit = jit_doc(fn.__name__, 'robust="huber"', ("robust", "max_steps", "throw"))
+    jit = jit_doc(fn.__name__, 'robust="huber"', ("robust", "max_steps", "throw", "verbose"))
     return fill_docstring(outcomes=_OUTCOMES_DOC + "\n\n    " + jit, options=OPTIONS_DOC)(fn)
 
 
@@ -363,7 +390,7 @@ class _PoseChart(eqx.Module):
 
 
 def _checked_pose_inputs(points, pixels, camera, weights, init):
-    """Shapes, types and the dtype (trace time): `(points, pixels, weights, init, dtype)`."""
+    """Shapes, types, the dtype (trace time), then `_prepare`: `(points, ..., finite, negative, dtype)`."""
     minimum, why = (3, "a pose has 6 degrees of freedom") if init is not None else (
         6,
         "the closed-form start is a DLT; pass `init` for fewer",
@@ -378,7 +405,8 @@ def _checked_pose_inputs(points, pixels, camera, weights, init):
     dtype = float_dtype(*arrays)
     if init is not None:
         init = as_shaped("init", init, (3, 4))
-    return points, pixels, weights, init, dtype
+    prepared = _prepare(points, pixels, weights, (camera.focal, camera.principal), init, dtype)
+    return (*prepared, dtype)
 
 
 def _pose_chart(points, pixels, weights, focal, principal, init) -> _PoseChart:
@@ -395,7 +423,7 @@ def _pose_chart(points, pixels, weights, focal, principal, init) -> _PoseChart:
     return _PoseChart(R0, c0, jnp.where(D > 0, D, 1.0))
 
 
-@compile_once(static=("max_steps", "solver"))
+@compile_once(static=("max_steps", "solver", "verbose"))
 @_document
 def fit_camera_pose(
     points: Float[ArrayLike, "n 3"],
@@ -410,6 +438,7 @@ def fit_camera_pose(
     max_steps: int = 64,
     rcond: float | None = None,
     throw: bool = False,
+    verbose: bool = False,
 ) -> PoseFit:
     """Fit a camera's pose to 3-D/2-D correspondences (resection with known intrinsics).
 
@@ -422,12 +451,11 @@ def fit_camera_pose(
 
     with the intrinsics of `camera` (its pose is ignored), in the chart
     R = R₀ exp([ω]×), c = c₀ + D t (D the RMS distance of the points from c₀).
-    Start: `init`; else a closed form from N ≥ 6 points, the better of the
-    calibrated DLT (general points) and the decomposed homography of the
-    points' plane (Zhang 2000; a planar target such as a chessboard). ≥ 3
-    non-collinear points determine the pose (up to the finitely many P3P
-    solutions: the fit is local, the start decides); collinear or repeated
-    points are `singular`.
+    Start: `init`; else a closed form from N ≥ 6 points, the better of the calibrated DLT
+    (general points) and the decomposed homography of the points' plane (Zhang 2000; a
+    planar target such as a chessboard). ≥ 3 non-collinear points determine the pose (up
+    to the finitely many P3P solutions: the fit is local, the start decides); collinear or
+    repeated points are `singular`.
 
     {outcomes}
 
@@ -441,21 +469,21 @@ def fit_camera_pose(
     """
     fn = "fit_camera_pose"
     max_steps = check_fit_options(robust, max_steps)
-    points, pixels, weights, init, dtype = _checked_pose_inputs(points, pixels, camera, weights, init)
-    points, pixels, weights, (focal, principal), init, finite = _prepare(
-        points, pixels, weights, (camera.focal, camera.principal), init, dtype, fn
+    points, pixels, weights, (focal, principal), init, finite, negative, dtype = _checked_pose_inputs(
+        points, pixels, camera, weights, init
     )
     chart = _pose_chart(points, pixels, weights, focal, principal, init)
     delta, e2, solution, degenerate = _fit_pixels(
         lambda delta: _project(chart.camera(delta, focal, principal), points), 6, pixels, weights, focal,
         robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
+        progress=fn if verbose else None,
     )  # fmt: skip
     value = chart.camera(delta, focal, principal)
     return _finish(
         fn, value, value.world_from_camera, lambda v, fitted: PinholeCamera(v.focal, v.principal, fitted),
         e2, solution, degenerate, finite, weights, scale=scale, throw=throw, max_steps=max_steps,
         undetermined="the correspondences do not determine a pose (fewer than three non-collinear points "
-        "with positive weight).",
+        "with positive weight).", invalid=(negative, False),
     )  # fmt: skip
 
 
@@ -469,7 +497,7 @@ def _fit_surface(
 
     Checks first (trace time): the options, N ≥ `minimum` points, `init` a `kind`, the camera.
     """
-    robust, scale, solver, max_steps, rcond, throw = options
+    robust, scale, solver, max_steps, rcond, throw, verbose = options
     max_steps = check_fit_options(robust, max_steps)
     uv, pixels, weights = _check_points("uv", uv, pixels, weights, dim=2, minimum=minimum,
                                         why=f"{num_params} parameters")  # fmt: skip
@@ -479,12 +507,9 @@ def _fit_surface(
         raise TypeError(f"`camera` must be a jaxtex.PinholeCamera, got {type(camera).__name__}.")
     arrays = [uv, pixels, *jax.tree_util.tree_leaves(camera), *jax.tree_util.tree_leaves(init)]
     dtype = float_dtype(*arrays, *([] if weights is None else [weights]))
-    uv, pixels, weights, camera, init, finite = _prepare(uv, pixels, weights, camera, init, dtype, fn)
-    init = eqx.error_if(
-        init,
-        finite & ~(init.radius > 0),
-        f"`{fn}(..., init={type(init).__name__}(radius=...))` must be positive.",
-    )
+    uv, pixels, weights, camera, init, finite, negative = _prepare(uv, pixels, weights, camera, init, dtype)
+    # A start of radius ≤ 0 is the caller's mistake: `invalid_init`, a status (see `report`).
+    bad_init = finite & ~(init.radius > 0)
     # The harmless problem of non-finite input needs a usable start too.
     init = eqx.tree_at(lambda s: s.radius, init, jnp.where(init.radius > 0, init.radius, 1.0))
     init = jax.lax.stop_gradient(init)
@@ -497,6 +522,7 @@ def _fit_surface(
     delta, e2, solution, degenerate = _fit_pixels(
         model_pixels, num_params, pixels, weights, camera.focal,
         robust=robust, scale=scale, solver=solver, max_steps=max_steps, rcond=rcond, dtype=dtype,
+        progress=fn if verbose else None,
     )  # fmt: skip
     value = build(init, delta, s)
     fitted = (value.center, value.radius, value.world_from_local)
@@ -508,6 +534,7 @@ def _fit_surface(
     return _finish(
         fn, value, fitted, rebuild, e2, solution, degenerate, finite, weights,
         scale=scale, throw=throw, max_steps=max_steps, undetermined=undetermined,
+        invalid=(negative, bad_init),
     )  # fmt: skip
 
 
@@ -524,7 +551,7 @@ def _build_sphere(init, delta, s):
     return Sphere(init.center + s * delta[3:6], init.radius, init.world_from_local @ rotation_exp(delta[:3]))
 
 
-@compile_once(static=("max_steps", "solver"))
+@compile_once(static=("max_steps", "solver", "verbose"))
 @_document
 def fit_cylinder(
     uv: Float[ArrayLike, "n 2"],
@@ -539,6 +566,7 @@ def fit_cylinder(
     max_steps: int = 64,
     rcond: float | None = None,
     throw: bool = False,
+    verbose: bool = False,
 ) -> PoseFit:
     """Fit a cylinder's pose and radius to image points of known uv (a label on a can).
 
@@ -568,7 +596,7 @@ def fit_cylinder(
     - `uv`: `(N, 2)` texture coordinates of the points on the cylinder, N ≥ 4 (trace-time check).
     - `pixels`: `(N, 2)` their observed pixels `(x, y)`.
     - `camera`: the `jaxtex.PinholeCamera` that sees them (intrinsics and pose known).
-    - `init`: the starting `jaxtex.Cylinder` (radius > 0, else `eqx.error_if`); its height is kept.
+    - `init`: the starting `jaxtex.Cylinder` (radius > 0, else `invalid_init`); its height is kept.
     {options}
 
     **Returns:** a `jaxtex.PoseFit` whose `value` is the fitted `Cylinder`.
@@ -580,13 +608,13 @@ def fit_cylinder(
         num_params=7,
         build=_build_cylinder,
         size=lambda c: safe_sqrt(c.radius**2 + (c.height / 2) ** 2),
-        options=(robust, scale, solver, max_steps, rcond, throw),
+        options=(robust, scale, solver, max_steps, rcond, throw, verbose),
         undetermined="the points do not determine the cylinder (all at one u or one v, repeated, "
         "or fewer than four with positive weight).",
     )  # fmt: skip
 
 
-@compile_once(static=("max_steps", "solver"))
+@compile_once(static=("max_steps", "solver", "verbose"))
 @_document
 def fit_sphere(
     uv: Float[ArrayLike, "n 2"],
@@ -601,6 +629,7 @@ def fit_sphere(
     max_steps: int = 64,
     rcond: float | None = None,
     throw: bool = False,
+    verbose: bool = False,
 ) -> PoseFit:
     """Fit a sphere's centre and orientation to image points of known uv (a globe, a ball).
 
@@ -629,7 +658,7 @@ def fit_sphere(
     - `uv`: `(N, 2)` texture coordinates of the points on the sphere, N ≥ 3 (trace-time check).
     - `pixels`: `(N, 2)` their observed pixels `(x, y)`.
     - `camera`: the `jaxtex.PinholeCamera` that sees them (intrinsics and pose known).
-    - `init`: the starting `jaxtex.Sphere` (radius > 0, else `eqx.error_if`); its radius is kept.
+    - `init`: the starting `jaxtex.Sphere` (radius > 0, else `invalid_init`); its radius is kept.
     {options}
 
     **Returns:** a `jaxtex.PoseFit` whose `value` is the fitted `Sphere`.
@@ -641,7 +670,7 @@ def fit_sphere(
         num_params=6,
         build=_build_sphere,
         size=lambda s: s.radius,
-        options=(robust, scale, solver, max_steps, rcond, throw),
+        options=(robust, scale, solver, max_steps, rcond, throw, verbose),
         undetermined="the points do not determine the sphere's pose (fewer than three distinct points "
         "with positive weight).",
     )  # fmt: skip

@@ -2,6 +2,7 @@
 
 import contextlib
 import functools
+import re
 
 import jax
 import jax.numpy as jnp
@@ -204,3 +205,15 @@ def count_compiles():
         yield compiled
     finally:
         jax.monitoring.unregister_event_duration_listener(listen)
+
+
+
+def host_callbacks(fn, *args) -> set[str]:
+    """The host callbacks (`eqx.error_if`, `jax.debug.print`, ...) in the program of `jax.jit(fn)(*args)`.
+
+    Read from the lowered StableHLO (lowered, not compiled: no XLA compile),
+    which holds every loop body, where a jaxpr keeps optimistix's loops
+    opaque. A program holding one is never written to JAX's persistent
+    compilation cache.
+    """
+    return set(re.findall(r"\w*callback\w*", jax.jit(fn).lower(*args).as_text()))
