@@ -82,6 +82,7 @@ nav:
   - Conventions: conventions.md
   - Which filter should I use: filters.md
   - Gallery: gallery.md
+  - Command line: cli.md
   - Scaling and the compilation cache: scaling.md
   - Errors: errors.md
   - Performance notes: performance.md
@@ -96,6 +97,7 @@ nav:
       - Environment maps: api/envmap.md
       - Scenes: api/scenes.md
       - Fitting: api/fitting.md
+      - Images and other libraries: api/images.md
   - Benchmarks:
       - Results: benchmarks/RESULTS.md
       - Accuracy vs time: benchmarks/accuracy.md

@@ -21,9 +21,9 @@ import jax.numpy as jnp
 import numpy as np
 import skimage.data
 import skimage.transform
-from compilation_cache import add_cache_options, use_cache
 
 import jaxtex
+from jaxtex.cli.cache import add_cache_options, use_cache
 
 SHAPE = (192, 224)  # (height, width) of both photographs
 OFFSET = (16, 32)  # (x, y) of the crop in the half-resolution photo

@@ -21,9 +21,9 @@ import imageio.v3 as iio
 import jax.numpy as jnp
 import numpy as np
 import skimage.data
-from compilation_cache import add_cache_options, use_cache
 
 import jaxtex
+from jaxtex.cli.cache import add_cache_options, use_cache
 
 VIEW_SHAPE = (360, 480)  # (height, width)
 QUAD = [[92, 28], [430, 61], [455, 330], [48, 300]]  # where the photo's corners appear in the view

@@ -27,9 +27,9 @@ import jax.numpy as jnp
 import numpy as np
 import skimage.data
 import skimage.transform
-from compilation_cache import add_cache_options, use_cache
 
 import jaxtex
+from jaxtex.cli.cache import add_cache_options, use_cache
 
 SHAPE = (300, 400)  # (height, width) of the photo
 CAMERA = jaxtex.PinholeCamera.look_at([0.4, -5.0, 0.45], [0.0, 0.0, 0.0], SHAPE, fov_y=24.0)

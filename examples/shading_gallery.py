@@ -19,9 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 import skimage.data
 import skimage.transform
-from compilation_cache import add_cache_options, use_cache
 
 import jaxtex
+from jaxtex.cli.cache import add_cache_options, use_cache
 
 
 def save(path: pathlib.Path, image) -> None:

@@ -14,9 +14,9 @@ import imageio.v3 as iio
 import jax.numpy as jnp
 import numpy as np
 import skimage.data
-from compilation_cache import add_cache_options, use_cache
 
 import jaxtex
+from jaxtex.cli.cache import add_cache_options, use_cache
 
 
 def main() -> None:

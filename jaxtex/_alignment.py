@@ -148,8 +148,9 @@ def _checked_images(template, image, init, levels, max_steps):
             f"got {template.shape[2]} and {image.shape[2]}."
         )
     max_steps = check_positive_int("max_steps", max_steps)
-    arrays = [template, image] + ([jnp.asarray(init)] if init is not None else [])
-    dtype = float_dtype(*arrays)
+    arrays = {"template": template, "image": image}
+    arrays.update({} if init is None else {"init": jnp.asarray(init)})
+    dtype = float_dtype(**arrays)
     template, image = template.astype(dtype), image.astype(dtype)
     H = jnp.eye(3, dtype=dtype) if init is None else jnp.asarray(init, dtype)
     check_shape("init", H, (3, 3))

@@ -66,29 +66,26 @@ def check_option(name: str, value, supported: Collection) -> None:
 IMAGE_ARGUMENTS = frozenset({"image", "template", "texture", "env", "faces", "environment", "mipmap"})
 
 
-def _cast_hint(name: str | None) -> str:
-    if name is None:
-        return "`jaxtex.image_to_float(image)` for 8- or 16-bit images, `x.astype(jnp.float32)` otherwise"
+def _cast_hint(name: str) -> str:
     if name in IMAGE_ARGUMENTS or name.startswith("levels[") or name.startswith("Material."):
         return f"`jaxtex.image_to_float({name})` for 8- or 16-bit images (k ↦ k / 255, k / 65535)"
     return f"`jnp.asarray({name}, jnp.float32)`"
 
 
-def float_dtype(*arrays, **named) -> jnp.dtype:
+def float_dtype(**named) -> jnp.dtype:
     """The floating dtype the inputs promote to; refuse integer, bool and half precision.
 
-    Pass the inputs by argument name (`float_dtype(src=src, dst=dst)`) so that
-    a refusal names the argument next to the dtype it got; positional arrays
-    are accepted too, and their message names no argument. Integer images are
+    The inputs go by argument name (`float_dtype(src=src, dst=dst)`), so that
+    a refusal names the argument next to the dtype it got. Integer images are
     refused rather than silently promoted: their scale (0..255 or 0..65535) is
     a convention only the caller knows, so the message of an image argument
     (`IMAGE_ARGUMENTS`) suggests the scale, that of points or matrices the
     plain cast.
     """
     dtypes = []
-    for name, a in [(None, a) for a in arrays] + list(named.items()):
+    for name, a in named.items():
         d = jnp.result_type(a)
-        prefix = "" if name is None else f"`{name}`: "
+        prefix = f"`{name}`: "
         if not jnp.issubdtype(d, jnp.floating):
             raise TypeError(
                 f"{prefix}expected floating-point arrays, got dtype {d}; convert first, e.g. "
@@ -97,7 +94,7 @@ def float_dtype(*arrays, **named) -> jnp.dtype:
         if jnp.finfo(d).bits < 32:
             raise TypeError(
                 f"{prefix}half precision ({d}) is not supported: coordinates of images wider "
-                f"than 2048 px are not representable; convert with `{name or 'x'}.astype(jnp.float32)`."
+                f"than 2048 px are not representable; convert with `{name}.astype(jnp.float32)`."
             )
         dtypes.append(d)
     return jnp.result_type(*dtypes)

@@ -218,8 +218,8 @@ class _Correspondences(NamedTuple):
         """Shapes and dtypes (trace time); weights default to ones."""
         src, dst = check_correspondences(src, dst)
         n = src.shape[0]
-        arrays = [src, dst] + [jnp.asarray(a) for a in (weights, init) if a is not None]
-        dtype = float_dtype(*arrays)
+        arrays = {"src": src, "dst": dst, "weights": weights, "init": init}
+        dtype = float_dtype(**{name: jnp.asarray(a) for name, a in arrays.items() if a is not None})
         src, dst = src.astype(dtype), dst.astype(dtype)
         weights = jnp.ones((n,), dtype) if weights is None else jnp.asarray(weights, dtype)
         check_shape("weights", weights, (n,))

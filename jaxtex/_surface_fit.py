@@ -400,9 +400,9 @@ def _checked_pose_inputs(points, pixels, camera, weights, init):
     )
     if not isinstance(camera, PinholeCamera):
         raise TypeError(f"`camera` must be a jaxtex.PinholeCamera, got {type(camera).__name__}.")
-    arrays = [points, pixels, camera.focal, camera.principal]
-    arrays += [a for a in (weights, init) if a is not None]
-    dtype = float_dtype(*arrays)
+    arrays = {"points": points, "pixels": pixels, "weights": weights, "init": init}
+    arrays = {name: a for name, a in arrays.items() if a is not None}
+    dtype = float_dtype(**arrays, **{"camera.focal": camera.focal, "camera.principal": camera.principal})
     if init is not None:
         init = as_shaped("init", init, (3, 4))
     prepared = _prepare(points, pixels, weights, (camera.focal, camera.principal), init, dtype)
@@ -505,8 +505,10 @@ def _fit_surface(
         raise TypeError(f"`init` must be a jaxtex.{kind.__name__}, got {type(init).__name__}.")
     if not isinstance(camera, PinholeCamera):
         raise TypeError(f"`camera` must be a jaxtex.PinholeCamera, got {type(camera).__name__}.")
-    arrays = [uv, pixels, *jax.tree_util.tree_leaves(camera), *jax.tree_util.tree_leaves(init)]
-    dtype = float_dtype(*arrays, *([] if weights is None else [weights]))
+    arrays = {"uv": uv, "pixels": pixels, **({} if weights is None else {"weights": weights})}
+    leaves = {f"camera[{k}]": a for k, a in enumerate(jax.tree_util.tree_leaves(camera))}
+    leaves |= {f"init[{k}]": a for k, a in enumerate(jax.tree_util.tree_leaves(init))}
+    dtype = float_dtype(**arrays, **leaves)
     uv, pixels, weights, camera, init, finite, negative = _prepare(uv, pixels, weights, camera, init, dtype)
     # A start of radius ≤ 0 is the caller's mistake: `invalid_init`, a status (see `report`).
     bad_init = finite & ~(init.radius > 0)

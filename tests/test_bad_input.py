@@ -196,7 +196,7 @@ def rows_of(name: str, spec: Spec):
                     expect=expect,
                     check=_floating if expect == "converted" else None,
                 )
-                yield dataclasses.replace(row, xfail=pending(row))
+                yield row
 
 
 def _floating(result) -> bool:
@@ -205,19 +205,6 @@ def _floating(result) -> bool:
     return all(
         jnp.issubdtype(x.dtype, jnp.floating) or x.dtype == bool for x in leaves if hasattr(x, "dtype")
     )
-
-
-FITS_OWNER = "owner `{}` (fits helper): its dtype check is positional, naming no argument"
-DTYPE_BADS = ("int32", "bool", "float16", "uint8")
-
-
-def pending(row: "Row") -> str | None:
-    """Why a row fails today, naming the module (not this helper's) that owns the fix; None if it passes."""
-    if row.function == "fit_homography" and row.argument == "weights" and row.bad in DTYPE_BADS:
-        return FITS_OWNER.format("_fit.py")
-    if row.function in ("fit_camera_pose", "fit_cylinder", "fit_sphere") and row.bad in DTYPE_BADS:
-        return FITS_OWNER.format("_surface_fit.py")
-    return None
 
 
 # ---------------------------------------------------------------- the callables and their good arguments

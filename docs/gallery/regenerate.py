@@ -1,4 +1,7 @@
-"""Regenerate the gallery's pictures (docs/gallery/*.png) from the example scripts.
+"""Regenerate the gallery's pictures: docs/gallery/demo/ by `jaxtex demo`, docs/gallery/*.png by the examples.
+
+`jaxtex demo --size 160` writes the lecture's pictures into docs/gallery/demo/
+(its index.html is not kept: docs/gallery.md is the page).
 
 Each script of examples/ runs as a user runs it, into a temporary folder,
 with the examples' compilation cache (`--cache-dir`, default ~/.cache/jaxtex);
@@ -37,6 +40,20 @@ PICTURES = {
 }
 
 
+DEMO_SIZE = 160
+
+
+def demo(tmp: pathlib.Path, cache: list[str]) -> None:
+    """`jaxtex demo` into a temporary folder; its pictures copied to demo/."""
+    out = tmp / "demo"
+    command = [sys.executable, "-m", "jaxtex", "demo", "--out", str(out), "--size", str(DEMO_SIZE), *cache]
+    subprocess.run(command, check=True, cwd=HERE.parent.parent)
+    (HERE / "demo").mkdir(exist_ok=True)
+    for picture in sorted(out.glob("*.png")):
+        (HERE / "demo" / picture.name).write_bytes(picture.read_bytes())
+        print(f"wrote {HERE / 'demo' / picture.name}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cache-dir", help="the examples' compilation cache folder")
@@ -44,6 +61,7 @@ def main() -> None:
     args = parser.parse_args()
     cache = ["--no-cache"] if args.no_cache else ["--cache-dir", args.cache_dir] if args.cache_dir else []
     with tempfile.TemporaryDirectory() as tmp:
+        demo(pathlib.Path(tmp), cache)
         for script, (option, pictures, factor) in PICTURES.items():
             out = pathlib.Path(tmp) / script
             out.mkdir()

@@ -117,15 +117,15 @@ def surfaces(size: int) -> Picture:
     camera = PinholeCamera.look_at([0.0, -6.0, 2.0], [0.0, 0.0, 0.0], shape, fov_y=40.0)
     textured = Material(texture=texture, filter="trilinear")
     objects = (
-        SceneObject(Plane([-3.2, -0.8, -0.9], [1.8, 0.0, 0.0], [0.0, 0.0, 1.8]), textured),
-        SceneObject(Cylinder([0.0, 0.0, 0.0], 0.8, 1.8), textured),
-        SceneObject(Sphere([2.2, 0.0, 0.0], 0.9), textured),
+        SceneObject(Plane([0.0, 0.0, -0.9], [2.5, 0.0, 0.0], [0.0, 2.5, 0.0]), textured),  # the floor, tiled
+        SceneObject(Cylinder([-1.3, 0.0, 0.0], 0.8, 1.8), textured),
+        SceneObject(Sphere([1.3, 0.0, 0.0], 0.9), textured),
     )
     scene = Scene(camera, objects, _lights(), ambient=0.3, background=jnp.array([0.1, 0.1, 0.12]))
     return Picture(
         "surfaces", "One texture on a plane, a cylinder and a sphere",
-        "The S-mappings: each intermediate surface's own uv, filtered trilinearly with the level chosen "
-        "from the exact screen-space derivatives of uv.",
+        "The S-mappings: each intermediate surface's own uv (the floor's repeats), filtered trilinearly "
+        "with the level chosen from the exact screen-space derivatives of uv.",
         _render(scene, shape),
     )  # fmt: skip
 

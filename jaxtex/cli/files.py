@@ -1,10 +1,11 @@
 """Image files in and out, by imageio: 8-bit PNG/JPEG, 16-bit TIFF and greyscale PNG, sRGB decoded to linear.
 
 Reading gives float32 `(H, W, C)` in [0, 1]: an n-bit integer value k
-becomes k / (2ⁿ − 1), then, unless `srgb=False`, the sRGB transfer
-function is undone (IEC 61966-2-1, `jaxtex.srgb_to_linear`), so that
-filtering averages light, not its encoding. Writing is the inverse:
-encode, then round to the nearest integer, clip to [0, 2ⁿ − 1]. A greyscale
+becomes k / (2ⁿ − 1) (`jaxtex.image_to_float`), then, unless `srgb=False`,
+the sRGB transfer function is undone (IEC 61966-2-1, `jaxtex.srgb_to_linear`),
+so that filtering averages light, not its encoding. Writing is the inverse:
+encode, then clip and round to the nearest integer (`jaxtex.image_to_uint`);
+every 8- and 16-bit value survives the round trip. A greyscale
 file reads as one channel; an alpha channel is kept and is never sRGB-coded.
 
 **What the installed plugins do faithfully** (tested in tests/test_cli.py):
@@ -21,9 +22,12 @@ import jax
 import numpy as np
 
 from .._colour import linear_to_srgb, srgb_to_linear
+from .._images import image_to_float, image_to_uint
 
 # One program each rather than a compile per primitive on the first call.
 _to_linear, _to_srgb = jax.jit(srgb_to_linear), jax.jit(linear_to_srgb)
+_to_float = jax.jit(image_to_float)
+_to_uint = jax.jit(image_to_uint, static_argnames="dtype")
 
 BIT_DEPTHS = (8, 16)
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -76,8 +80,7 @@ def read_image(path, *, srgb: bool = True) -> np.ndarray:
         raw = raw[..., None]
     if raw.ndim != 3 or raw.shape[-1] not in (1, 2, 3, 4):
         raise ImageFileError(f"{path}: an image of shape {raw.shape}; expected (H, W) or (H, W, 1–4)")
-    values = raw.astype(np.float32) / np.float32(np.iinfo(raw.dtype).max)
-    return _decode(values, srgb)
+    return _decode(np.asarray(_to_float(raw)), srgb)
 
 
 def _encode(image: np.ndarray, srgb: bool, bit_depth: int) -> np.ndarray:
@@ -85,13 +88,10 @@ def _encode(image: np.ndarray, srgb: bool, bit_depth: int) -> np.ndarray:
     if image.ndim == 2:
         image = image[..., None]
     colour = image.shape[-1] if image.shape[-1] in (1, 3) else image.shape[-1] - 1
-    image = np.clip(np.nan_to_num(image, nan=0.0), 0.0, 1.0)
     if srgb:
         image = image.copy()
-        image[..., :colour] = np.asarray(_to_srgb(image[..., :colour]))
-    top = 2**bit_depth - 1
-    dtype = np.uint8 if bit_depth == 8 else np.uint16
-    values = np.clip(np.rint(image * top), 0, top).astype(dtype)
+        image[..., :colour] = np.asarray(_to_srgb(np.clip(image[..., :colour], 0.0, 1.0)))
+    values = np.asarray(_to_uint(image, dtype=np.uint8 if bit_depth == 8 else np.uint16))
     return values[..., 0] if values.shape[-1] == 1 else values
 
 
