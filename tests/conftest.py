@@ -6,6 +6,13 @@ against finite differences in float64; tests of float32 inputs still assert
 float32 outputs (see `tests/helpers.py:assert_dtype`).
 """
 
+import os
+
+# XLA's CPU backend at optimization level 0 (no LLVM optimization passes) for
+# the tests: their programs are small and run once or twice, so compiling
+# them is most of the suite's time, and running them unoptimized costs little.
+os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
+
 import background
 import jax
 import pytest

@@ -363,19 +363,19 @@ def test_height_keywords_are_deprecated_aliases():
         "displaced_point": (jaxtex.displaced_point, (SPHERE,), "height_function", height),
         "displaced_normal": (jaxtex.displaced_normal, (SPHERE,), "height_function", height),
     }
+    # The same program (jaxprs equal), traced, not run: the alias is a keyword, not a computation.
     for name, (fn, args, new_name, value) in calls.items():
         rest = {} if name == "displace" else {"uv": uv}
-        new = fn(*args, **{new_name: value}, **rest)
+        new = jax.make_jaxpr(lambda *a, fn=fn, k=new_name, v=value, r=rest: fn(*a, **{k: v}, **r))(*args)
         with pytest.warns(DeprecationWarning, match=rf"{name}\(height=\.\.\.\).*{new_name}="):
-            old = fn(*args, height=value, **rest)
-        np.testing.assert_array_equal(old, new)
+            old = jax.make_jaxpr(lambda *a, fn=fn, v=value, r=rest: fn(*a, height=v, **r))(*args)
+        assert str(old) == str(new), name
     bound = bound_of(BUMPY)
     ray = dict(max_height=bound, origin=origins[0], direction=directions[0], steps=8, refinements=2)
-    new = jaxtex.intersect_displaced(SPHERE, height_function=height, **ray)
+    new = jax.make_jaxpr(lambda s: jaxtex.intersect_displaced(s, height_function=height, **ray))(SPHERE)
     with pytest.warns(DeprecationWarning, match=r"intersect_displaced\(height=\.\.\.\)"):
-        old = jaxtex.intersect_displaced(SPHERE, height=height, **ray)
-    np.testing.assert_array_equal(old[0], new[0])
-    assert bool(old[1]) == bool(new[1])
+        old = jax.make_jaxpr(lambda s: jaxtex.intersect_displaced(s, height=height, **ray))(SPHERE)
+    assert str(old) == str(new)
 
 
 def test_steps_must_be_a_positive_int():

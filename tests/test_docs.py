@@ -47,7 +47,8 @@ SETTINGS = (
 
 def public_names() -> list[str]:
     names = getattr(jaxtex, "__all__", None) or [n for n in dir(jaxtex) if not n.startswith("_")]
-    return sorted(set(names) - {"__version__"})
+    # A subpackage imported elsewhere (`jaxtex.cli`, the command line) is an attribute, not an API name.
+    return sorted(n for n in set(names) - {"__version__"} if not inspect.ismodule(getattr(jaxtex, n)))
 
 
 def pages_with_code() -> list[str]:
@@ -91,8 +92,10 @@ def test_page_runs(page):
 def test_docstring_examples_run():
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     finder = doctest.DocTestFinder()
-    for info in pkgutil.iter_modules(jaxtex.__path__):
-        module = importlib.import_module(f"jaxtex.{info.name}")
+    for info in pkgutil.walk_packages(jaxtex.__path__, "jaxtex."):
+        if info.name.endswith("__main__"):  # importing it runs the command line
+            continue
+        module = importlib.import_module(info.name)
         for test in finder.find(module, globs={"jax": jax, "jaxtex": jaxtex, **vars(module)}):
             runner.run(test)
     assert runner.summarize(verbose=False).failed == 0
