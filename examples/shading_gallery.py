@@ -22,24 +22,12 @@ import skimage.transform
 
 import jaxtex
 from jaxtex.cli.cache import add_cache_options, use_cache
+from jaxtex.cli.demo import sky
 
 
 def save(path: pathlib.Path, image) -> None:
     iio.imwrite(path, (np.clip(np.asarray(image), 0, 1) * 255).astype(np.uint8))
     print(f"wrote {path}")
-
-
-def sky(height: int = 64, width: int = 128):
-    """A lat-long environment: blue sky above, a checkered floor below, a bright sun."""
-    v, u = np.mgrid[0:height, 0:width]
-    theta = (v + 0.5) / height * np.pi
-    phi = (1 - (u + 0.5) / width) * 2 * np.pi  # a panorama: φ decreases to the right
-    up = np.cos(theta)[..., None]
-    sky_colour = np.array([0.35, 0.55, 0.95]) * (0.6 + 0.4 * up) + 0.2
-    floor = 0.25 + 0.5 * ((np.floor(phi * 4 / np.pi) + np.floor(theta * 8 / np.pi)) % 2)[..., None]
-    env = np.where(up > 0, sky_colour, floor * np.array([0.9, 0.8, 0.6]))
-    sun = np.exp(-((theta - 0.6) ** 2 + (phi - 1.0) ** 2) / 0.01)[..., None]
-    return jnp.asarray(np.clip(env + 2.0 * sun, 0, 3), jnp.float32)
 
 
 def main() -> None:

@@ -163,8 +163,8 @@ def o_maps(size: int) -> Picture:
     )  # fmt: skip
 
 
-def _sky(height: int = 64, width: int = 128) -> jnp.ndarray:
-    """A lat-long sky: blue above the horizon, a checkered ground below, a bright sun."""
+def sky(height: int = 64, width: int = 128) -> jnp.ndarray:
+    """A lat-long sky: blue above the horizon, a checkered ground below, a bright sun (also the examples')."""
     v, u = np.mgrid[0:height, 0:width]
     theta = (v + 0.5) / height * np.pi
     phi = (1 - (u + 0.5) / width) * 2 * np.pi  # a panorama: φ decreases to the right
@@ -180,7 +180,7 @@ def mirror_sphere(size: int) -> Picture:
     shape = (size, round(size * 1.5))
     camera = PinholeCamera.look_at([0.0, -5.0, 1.2], [0.0, 0.0, 0.0], shape, fov_y=40.0)
     mirror = Material(colour=jnp.array([0.9, 0.9, 0.9]), reflectivity=0.9)
-    scene = Scene(camera, (SceneObject(Sphere([0.0, 0.0, 0.0], 1.2), mirror),), environment=_sky())
+    scene = Scene(camera, (SceneObject(Sphere([0.0, 0.0, 0.0], 1.2), mirror),), environment=sky())
     return Picture(
         "mirror_sphere", "A mirror sphere in an environment",
         "Environment mapping: the view ray reflected at the sphere indexes a lat-long map of the sky, "
