@@ -144,7 +144,6 @@ def test_getting_started_has_the_readme_commands():
 
 
 def test_the_benchmark_tables_of_the_site_resolve():
-    pytest.importorskip("mkdocs")
     spec = importlib.util.spec_from_file_location("jaxtex_docs", DOCS / "_hooks" / "jaxtex_docs.py")
     hooks = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(hooks)
