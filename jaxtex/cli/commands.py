@@ -16,7 +16,7 @@ import numpy as np
 from .._alignment import align_images
 from .._projective import quad_is_valid, quad_to_quad
 from .._warp import warp_backward
-from .files import ImageFileError, read_image, write_image
+from .files import check_writable, read_image, write_image
 
 
 class UsageError(ValueError):
@@ -96,11 +96,7 @@ def _write(args, image) -> None:
 
 def _check_output(args) -> None:
     """Refuse an existing output, or one in a missing folder, before the work, not after it."""
-    out = pathlib.Path(args.out)
-    if out.exists() and not args.force:
-        raise ImageFileError(f"{out} exists; pass --force to overwrite it")
-    if not out.parent.is_dir():
-        raise ImageFileError(f"{out}: folder {out.parent} does not exist")
+    check_writable(pathlib.Path(args.out), force=args.force)
 
 
 def rectify(args) -> str:

@@ -52,8 +52,21 @@ def _png_bit_depth(path: pathlib.Path) -> int | None:
     return head[24] if head[:8] == _PNG_SIGNATURE and len(head) == 26 else None
 
 
+def _colour_channels(channels: int) -> int:
+    """How many leading channels are colour: all of grey or RGB; all but the alpha of grey+alpha or RGBA."""
+    return channels if channels in (1, 3) else channels - 1
+
+
+def check_writable(path: pathlib.Path, *, force: bool) -> None:
+    """Refuse an existing `path` (unless `force`) or one whose folder is missing."""
+    if path.exists() and not force:
+        raise ImageFileError(f"{path} exists; pass --force to overwrite it")
+    if not path.parent.is_dir():
+        raise ImageFileError(f"{path}: folder {path.parent} does not exist")
+
+
 def _decode(values: np.ndarray, srgb: bool) -> np.ndarray:
-    colour = values.shape[-1] if values.shape[-1] in (1, 3) else values.shape[-1] - 1
+    colour = _colour_channels(values.shape[-1])
     if srgb:
         values = values.copy()
         values[..., :colour] = np.asarray(_to_linear(values[..., :colour]))
@@ -87,7 +100,7 @@ def _encode(image: np.ndarray, srgb: bool, bit_depth: int) -> np.ndarray:
     image = np.asarray(image, np.float32)
     if image.ndim == 2:
         image = image[..., None]
-    colour = image.shape[-1] if image.shape[-1] in (1, 3) else image.shape[-1] - 1
+    colour = _colour_channels(image.shape[-1])
     if srgb:
         image = image.copy()
         image[..., :colour] = np.asarray(_to_srgb(np.clip(image[..., :colour], 0.0, 1.0)))
@@ -109,10 +122,7 @@ def write_image(path, image, *, srgb: bool = True, bit_depth: int = 8, force: bo
         raise ImageFileError(f"{path}: JPEG holds 8 bits; write 16 bits to .tif or a greyscale .png")
     if bit_depth == 16 and suffix == ".png" and channels > 1:
         raise ImageFileError(f"{path}: the installed Pillow writes 16-bit PNG only in greyscale; use .tif")
-    if path.exists() and not force:
-        raise ImageFileError(f"{path} exists; pass --force to overwrite it")
-    if not path.parent.is_dir():
-        raise ImageFileError(f"{path}: folder {path.parent} does not exist")
+    check_writable(path, force=force)
     iio = _imageio()
     try:
         iio.imwrite(path, _encode(image, srgb, bit_depth))
