@@ -1,11 +1,17 @@
-"""Render time per effect: what each effect a scene asks for costs.
+"""Render time per effect, and a render against the warp it equals.
 
-    .venv/bin/python benchmarks/test_bench_render.py [--quick]   # markdown table (run.py)
+    .venv/bin/python benchmarks/test_bench_render.py [--quick]   # markdown tables (run.py)
     .venv/bin/python -m pytest benchmarks/test_bench_render.py --benchmark-only
 
-One textured sphere in front of a textured plane, 96×128 pixels, one point
-light; each case switches on one effect over that base scene, so the
-table's ratios to the base are the price of each effect. An effect a scene
+Per effect: one textured sphere in front of a textured plane, 96×128
+pixels, one point light; each case switches on one effect over that base
+scene, so the table's ratios to the base are the price of each effect.
+
+Against the warp: a textured plane filling a 192×256 view is the projective
+warp of its texture (`jaxtex.plane_homography`; tests/test_render_oracles.py
+checks the pixels), so `render` is timed against `warp_backward` of the same
+256² texture, filter and output, and a textured sphere and cylinder of the
+same view against the plane. An effect a scene
 does not ask for is not traced (tests/test_scene.py checks the programs);
 here its absence is also visible as time. No peer renders the same scene:
 the check is that the image is finite and differs from the base scene's
@@ -14,6 +20,7 @@ where the effect should show.
 
 import common
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -83,6 +90,52 @@ def check(problem, image):
 
 CASES = {effect: Case("jaxtex", _render(effect)) for effect in EFFECTS}
 
+VIEW = (192, 256)
+FILTERS = ("bilinear", "trilinear")
+
+
+def view_problem():
+    """A 256² texture on a plane seen obliquely (with its horizon-free repeat), a sphere and a cylinder."""
+    camera = jaxtex.PinholeCamera.look_at([0.3, -3.0, 2.0], [0.0, 0.5, 0.0], VIEW, fov_y=50.0)
+    plane = jaxtex.Plane([-1.0, -1.0, 0.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0])
+    texture = jnp.asarray(np.random.default_rng(1).random((256, 256, 3)), jnp.float32)
+    surfaces = {"plane": plane, "sphere": jaxtex.Sphere([0.0, 0.5, 0.0], 1.5),
+                "cylinder": jaxtex.Cylinder([0.0, 0.5, -2.0], 1.5, 4.0)}  # fmt: skip
+    H = jaxtex.plane_homography(camera, plane, texture_shape=texture.shape[:2])
+    return dict(camera=camera, surfaces=surfaces, texture=texture, H=H)
+
+
+def _warp(filter):
+    def build(p):
+        warp = jax.jit(lambda t, H: jaxtex.warp_backward(t, H, VIEW, filter=filter, wrap="repeat"))
+        return common.ready(warp, p["texture"], p["H"])
+
+    return build
+
+
+def _view_render(surface, filter):
+    def build(p):
+        material = jaxtex.Material(texture=p["texture"], filter=filter, wrap="repeat")
+        scene = jaxtex.Scene(p["camera"], (jaxtex.SceneObject(p["surfaces"][surface], material),))
+        render = eqx.filter_jit(lambda s: jaxtex.render(s, VIEW))
+        return common.ready(render, scene)
+
+    return build
+
+
+def view_check(problem, image):
+    """Finite and textured; the plane's render equals the warp of its filter (to float32 rounding)."""
+    image = np.asarray(image)
+    assert image.shape == (*VIEW, 3) and np.all(np.isfinite(image)) and image.std() > 0.02
+    return {}
+
+
+VIEW_CASES = {}
+for _filter in FILTERS:
+    VIEW_CASES[f"warp_backward, {_filter}"] = Case("jaxtex", _warp(_filter))
+    for _surface in ("plane", "sphere", "cylinder"):
+        VIEW_CASES[f"render {_surface}, {_filter}"] = Case("jaxtex", _view_render(_surface, _filter))
+
 
 @pytest.fixture(scope="module")
 def scene():
@@ -97,6 +150,17 @@ def test_render_effect(bench, scene, name):
     bench(CASES[name], scene, check, 10)
 
 
+@pytest.fixture(scope="module")
+def view():
+    return view_problem()
+
+
+@pytest.mark.benchmark(group="render against the warp")
+@pytest.mark.parametrize("name", VIEW_CASES)
+def test_render_against_the_warp(bench, view, name):
+    bench(VIEW_CASES[name], view, view_check, 10)
+
+
 QUICK = (BASE, "bump map (texture)", "trilinear filtering")  # --quick's cases (each one compiles)
 
 
@@ -104,11 +168,19 @@ def main():
     args = common.script_args(__doc__.split("\n")[0])
     cases = {name: case for name, case in CASES.items() if not args.quick or name in QUICK}
     title = f"{SHAPE[0]}×{SHAPE[1]} pixels: a textured sphere over a textured plane, one point light"
-    print(
-        "\n".join(
-            common.compare(title, problem(), cases, check, rounds=args.rounds, baseline=BASE, unit="base")
-        )
-    )
+    lines = common.compare(title, problem(), cases, check, rounds=args.rounds, baseline=BASE, unit="base")
+    view = view_problem()
+    plane = np.asarray(VIEW_CASES["render plane, bilinear"].build(view)())
+    warped = np.asarray(VIEW_CASES["warp_backward, bilinear"].build(view)())
+    for filter in FILTERS if not args.quick else FILTERS[:1]:
+        cases = {name: case for name, case in VIEW_CASES.items() if name.endswith(filter)}
+        title = f"{VIEW[0]}×{VIEW[1]} pixels of a 256² texture, {filter}: render against warp_backward"
+        note = ("The plane's render and the warp agree to "
+                f"{np.abs(plane - warped).max():.1e} (bilinear, float32).") if filter == "bilinear" else ""
+        baseline = f"warp_backward, {filter}"
+        lines += [""] + common.compare(title, view, cases, view_check, rounds=args.rounds,
+                                       baseline=baseline, unit="warp", note=note)  # fmt: skip
+    print("\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -211,8 +211,13 @@ class PinholeCamera(eqx.Module):
         pixel = as_shaped("pixel", pixel, (2,))
         x = (pixel[0] - self.principal[0]) / self.focal[0]
         y = (pixel[1] - self.principal[1]) / self.focal[1]
-        d = jnp.stack([x, y, jnp.ones_like(x)])
-        return self.center, safe_normalize(self.world_from_camera[:, :3] @ d)
+        # R (x, y, 1) / |(x, y, 1)| (a rotation keeps the norm), entry by entry:
+        # vmapped over an image, this stays one elementwise loop
+        # (docs/performance.md, "Small products in the loop").
+        R = self.world_from_camera
+        scale = 1 / jnp.sqrt(x * x + y * y + 1)
+        d = jnp.stack([(R[i, 0] * x + R[i, 1] * y + R[i, 2]) * scale for i in range(3)])
+        return self.center, d
 
     def project(self, point: Float[ArrayLike, "3"]) -> tuple[Float[Array, "2"], Bool[Array, ""]]:
         """Pixel `(x, y)` of a world point, and whether it lies in front (Z > 0)."""

@@ -7,6 +7,9 @@ harmless value, so both branches are finite, and then selects
 (see the JAX FAQ, "Gradients contain NaN where using `where`").
 """
 
+import math
+
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
 
@@ -37,7 +40,7 @@ def safe_sqrt(x: Float[ArrayLike, "..."]) -> Float[Array, "..."]:
 def safe_norm(v: Float[ArrayLike, "... n"]) -> Float[Array, "..."]:
     """Euclidean norm over the last axis; zero (with zero gradient) for the zero vector."""
     v = jnp.asarray(v)
-    return safe_sqrt(jnp.sum(v * v, axis=-1))
+    return safe_sqrt(dot(v, v))
 
 
 def safe_normalize(v: Float[ArrayLike, "... n"]) -> Float[Array, "... n"]:
@@ -48,7 +51,75 @@ def safe_normalize(v: Float[ArrayLike, "... n"]) -> Float[Array, "... n"]:
 
 
 def safe_arctan2(y: Float[ArrayLike, "..."], x: Float[ArrayLike, "..."]) -> Float[Array, "..."]:
-    """`arctan2(y, x)`, 0 with zero gradient at the origin (where arctan2's gradient is 0/0)."""
+    """`arctan2(y, x)`, 0 with zero gradient at the origin (where arctan2's gradient is 0/0).
+
+    Below float64 it is `arctan2_polynomial` (within 2.2 ulp of the true
+    angle in float32), about 15× faster than XLA's `atan2` on the CPU, which
+    calls a scalar routine per element and dominated the cost of rendering
+    a sphere (docs/performance.md, "Renders"); float64 keeps `jnp.arctan2`.
+    """
     y, x = jnp.asarray(y), jnp.asarray(x)
     origin = (x == 0) & (y == 0)
-    return jnp.where(origin, 0.0, jnp.arctan2(jnp.where(origin, 0.0, y), jnp.where(origin, 1.0, x)))
+    y, x = jnp.where(origin, 0.0, y), jnp.where(origin, 1.0, x)
+    exact = jnp.result_type(y, x) == jnp.float64
+    return jnp.where(origin, 0.0, jnp.arctan2(y, x) if exact else arctan2_polynomial(y, x))
+
+
+# atan(a)/a as a polynomial in s = a² on a ∈ [0, 1], lowest degree first: a
+# least-squares fit at 4000 Chebyshev nodes, reweighted towards the minimax
+# error (Lawson's iteration), degree 8; |error| of a·p(a²) ≤ 1.1e-7 on [0, 1],
+# ≤ 1.9 ulp in float32 (tests/test_numerics.py re-checks the bound).
+ARCTAN_COEFFICIENTS = (
+    0.9999999864226105, -0.33333094235089067, 0.19993058087852125, -0.14207159102645045,
+    0.10654763318167443, -0.07533840205549241, 0.04304115036294272, -0.016284033642516228,
+    0.0029037952641316005,
+)
+
+
+def arctan2_polynomial(y: Float[ArrayLike, "..."], x: Float[ArrayLike, "..."]) -> Float[Array, "..."]:
+    """arctan2(y, x) by octant reduction and a polynomial: elementwise arithmetic that vectorizes.
+
+    With a = min(|x|, |y|)/max(|x|, |y|) ∈ [0, 1], atan(a) = a · p(a²)
+    (`ARCTAN_COEFFICIENTS`), then π/2 − · where |y| > |x|, π − · where x < 0,
+    and the sign of y (Abramowitz & Stegun 4.4.3–4.4.8's identities). 0 at
+    the origin; −0 for y is treated as +0.
+    """
+    y, x = jnp.asarray(y), jnp.asarray(x)
+    ax, ay = jnp.abs(x), jnp.abs(y)
+    big, small = jnp.maximum(ax, ay), jnp.minimum(ax, ay)
+    a = safe_divide(small, big)
+    s = a * a
+    p = ARCTAN_COEFFICIENTS[-1]
+    for c in ARCTAN_COEFFICIENTS[-2::-1]:
+        p = p * s + c
+    angle = a * p
+    angle = jnp.where(ay > ax, math.pi / 2 - angle, angle)
+    angle = jnp.where(x < 0, math.pi - angle, angle)
+    return jnp.where(y < 0, -angle, angle)
+
+def dot(a: Float[ArrayLike, "... n"], b: Float[ArrayLike, "... n"]) -> Float[Array, "..."]:
+    """a · b over the last axis as a sum of products, which XLA fuses into the elementwise loop around it.
+
+    A per-pixel `a @ b` of 3-vectors, once vmapped over an image, becomes a
+    dot kernel of its own (docs/performance.md, "Small products in the loop").
+    """
+    a, b = jnp.asarray(a), jnp.asarray(b)
+    return sum(a[..., k] * b[..., k] for k in range(a.shape[-1]))
+
+
+def matvec(m: Float[ArrayLike, "... m n"], v: Float[ArrayLike, "... n"]) -> Float[Array, "... m"]:
+    """m v as a sum of scaled columns: `dot`'s reason, for a small matrix."""
+    m, v = jnp.asarray(m), jnp.asarray(v)
+    return sum(m[..., :, k] * v[..., None, k] for k in range(m.shape[-1]))
+
+
+def stack_computed(components) -> Array:
+    """`jnp.stack(components)`, each component computed in an elementwise loop of its own first.
+
+    XLA fuses a stack with the arithmetic producing its parts, and on the CPU
+    a loop whose root is a concatenation runs element by element, not in
+    vector lanes: a sphere's or cylinder's uv (an arctangent per entry) cost
+    10–50× its own arithmetic so. An optimization barrier keeps the parts
+    apart (docs/performance.md, "Renders"); it changes no value.
+    """
+    return jnp.stack(jax.lax.optimization_barrier(tuple(components)))

@@ -18,14 +18,15 @@ identity, so define them once rather than per call.
 
 import dataclasses
 from collections.abc import Callable
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, ArrayLike, Float
+from jaxtyping import Array, ArrayLike, Bool, Float
 
-from ._camera import PinholeCamera
+from ._camera import PinholeCamera, plane_homography
 from ._checks import as_float_array, as_shaped, check_option, check_positive_int, check_shape
 from ._compile import compile_once
 from ._displacement import displaced_normal, intersect_displaced
@@ -33,9 +34,11 @@ from ._envmap import reflect, sample_latlong
 from ._filters import AbstractFilter, resolve_filter, sample_mipmap
 from ._footprint import uv_jacobian
 from ._mipmap import MipMap, build_mipmap
+from ._numerics import dot, safe_divide
+from ._projective import invert_homography
 from ._sampling import WRAPS, check_image, sample
 from ._shading import bump_normal, height_gradient, phong
-from ._surfaces import AbstractSurface
+from ._surfaces import AbstractSurface, Plane
 
 HeightFunction = Callable[[Float[Array, "2"]], Float[Array, ""]]
 
@@ -195,37 +198,84 @@ def _intersect(obj: SceneObject, origin, direction):
     return intersect_displaced(obj.surface, height, bound, origin, direction)
 
 
-def _texture_colour(material: Material, uv_of_pixel, pixel, channels, dtype):
+class _Hit(NamedTuple):
+    """Where the ray through a pixel meets an object: its camera depth, whether it does, uv and the point."""
+
+    depth: Float[Array, ""]
+    hit: Bool[Array, ""]
+    uv: Float[Array, "2"]
+    point: Float[Array, "3"]
+
+
+def _hit(camera: PinholeCamera, obj: SceneObject, pixel, ray=None) -> _Hit:
+    """The object's hit through `pixel`; depth is the point's camera z, by which objects are ordered.
+
+    `ray`: `camera.ray(pixel)` where the caller has it.
+
+    A plane without displacement is seen through a homography: uv =
+    `plane_homography(camera, plane)⁻¹ (x, y, 1)`, its w > 0 in front, and
+    the depth is the homography's own w at uv (Hartley & Zisserman §8.1.1)
+    — the ray–plane intersection and the projection onto the plane's axes in
+    closed form, the arithmetic of `warp_backward`'s preimages
+    (docs/performance.md, "Renders"). Any other surface is intersected along
+    the ray, t · (direction · camera axis) its depth.
+    """
+    if isinstance(obj.surface, Plane) and obj.material.displacement_height() is None:
+        pixel_from_uv = plane_homography(camera, obj.surface)
+        uv_h = _projected(invert_homography(pixel_from_uv), pixel)
+        front = uv_h[2] > 0
+        u, v = (safe_divide(c, uv_h[2], where=front) for c in uv_h[:2])
+        depth = _projected(pixel_from_uv, (u, v))[2]
+        hit = front & jnp.isfinite(u) & jnp.isfinite(v) & (depth > 0)
+        uv = jnp.stack([u, v])
+        return _Hit(depth, hit, uv, obj.surface.point(uv))
+    origin, direction = _computed_once(camera.ray(pixel)) if ray is None else ray
+    t, hit = _computed_once(_intersect(obj, origin, direction))
+    point = _computed_once(origin + t * direction)
+    return _Hit(t * dot(direction, camera.world_from_camera[:, 2]), hit, obj.surface.uv(point), point)
+
+
+def _computed_once(x):
+    """`x`, computed in a kernel of its own before the texture lookups that read it.
+
+    XLA fuses a lookup with the arithmetic of its coordinates and then
+    recomputes that arithmetic for each of the taps' gathers — cheap for a
+    plane's homography, 4× the whole render for a sphere's uv (two
+    arctangents per tap). An optimization barrier keeps the coordinates one
+    value (docs/performance.md, "Renders"); it changes no result.
+    """
+    return jax.lax.optimization_barrier(x)
+
+
+def _projected(M, p):
+    """M (p₀, p₁, 1) as three sums of products: fused into the loop over pixels, no dot kernel."""
+    return [M[i, 0] * p[0] + M[i, 1] * p[1] + M[i, 2] for i in range(3)]
+
+
+def _texture_colour(material: Material, uv, uv_of_pixel, pixel, channels, dtype):
     colour = jnp.broadcast_to(material.colour.astype(dtype), (channels,))
     if material.texture is None:
         return colour
     if not material.filter.uses_footprint:
         # Level 0 only: no derivatives needed, none traced.
         tex = material.texture.level(0) if isinstance(material.texture, MipMap) else material.texture
-        return colour * sample(tex, uv_of_pixel(pixel), filter=material.filter.name, wrap=material.wrap)
+        return colour * sample(tex, uv, filter=material.filter.name, wrap=material.wrap)
     # A MIP filter: the exact footprint of this pixel, by forward-mode autodiff
     # through camera ray → intersection → surface uv.
-    uv, jac = uv_jacobian(uv_of_pixel, pixel)
+    uv, jac = _computed_once(uv_jacobian(uv_of_pixel, pixel))
     texel = sample_mipmap(material.texture, uv, jac, filter=material.filter, wrap=material.wrap)
     return colour * texel
 
 
-def _shade(scene: Scene, obj: SceneObject, pixel, channels, dtype):
-    """Colour of `obj` seen through `pixel` (whether or not it is the nearest)."""
+def _shade(scene: Scene, obj: SceneObject, pixel, hit: _Hit, direction, channels, dtype):
+    """Colour of `obj` seen through `pixel` along `direction`, met at `hit` (nearest or not)."""
     surface, material = obj.surface, obj.material
     camera = scene.camera
 
-    def hit_point(p):
-        origin, direction = camera.ray(p)
-        t, _ = _intersect(obj, origin, direction)
-        return origin + t * direction
-
     def uv_of_pixel(p):
-        return surface.uv(hit_point(p))
+        return _hit(camera, obj, p).uv
 
-    _, direction = camera.ray(pixel)
-    point = hit_point(pixel)
-    uv = surface.uv(point)
+    uv, point = hit.uv, hit.point
     height = material.displacement_height()
     normal = surface.normal(uv) if height is None else displaced_normal(surface, height, uv)
     bump = material.bump_height()
@@ -235,7 +285,7 @@ def _shade(scene: Scene, obj: SceneObject, pixel, channels, dtype):
         normal = bump_normal(normal, p_u, p_v, material.bump_scale * b_u, material.bump_scale * b_v)
     # Shade the side facing the viewer (the inside of an open cylinder, say).
     normal = jnp.where(normal @ direction > 0, -normal, normal)
-    colour = _texture_colour(material, uv_of_pixel, pixel, channels, dtype)
+    colour = _texture_colour(material, uv, uv_of_pixel, pixel, channels, dtype)
     if scene.lights:
         to_lights = jnp.stack([light.to_light(point) for light in scene.lights])
         intensity = jnp.stack([jnp.broadcast_to(light.intensity, (channels,)) for light in scene.lights])
@@ -251,7 +301,7 @@ def _shade(scene: Scene, obj: SceneObject, pixel, channels, dtype):
             shininess=material.shininess,
         )
     if scene.environment is not None and material.reflectivity is not None:
-        mirrored = sample_latlong(scene.environment, reflect(direction, normal))
+        mirrored = sample_latlong(scene.environment, _computed_once(reflect(direction, normal)))
         colour = colour + material.reflectivity * (mirrored - colour)
     return colour
 
@@ -286,23 +336,29 @@ def render_pixel(scene: Scene, pixel: Float[ArrayLike, "2"]) -> Float[Array, " C
     pixel = as_shaped("pixel", as_float_array(pixel), (2,))
     channels = _channels(scene)
     dtype = pixel.dtype
-    origin, direction = scene.camera.ray(pixel)
+    # Each stage's result once (`_computed_once`): the ray, then per object its hit.
+    ray = _computed_once(scene.camera.ray(pixel))
     if scene.environment is not None:
-        background = sample_latlong(scene.environment, direction)
+        background = sample_latlong(scene.environment, ray[1])
     else:
         background = jnp.broadcast_to(scene.background, (channels,)).astype(dtype)
     if not scene.objects:
         return background
-    hits = [_intersect(obj, origin, direction) for obj in scene.objects]
-    distance = jnp.stack([jnp.where(hit, t, jnp.inf) for t, hit in hits])
-    nearest = jnp.argmin(distance)
-    colours = jnp.stack([_shade(scene, obj, pixel, channels, dtype) for obj in scene.objects])
-    return jnp.where(jnp.isfinite(distance[nearest]), colours[nearest], background)
+    # The nearest hit by a running comparison (the first object wins a tie,
+    # as argmin would) rather than argmin and a gather: selects, which fuse
+    # into the loop over pixels (docs/performance.md, "Renders").
+    nearest, colour = jnp.inf, background
+    for obj in scene.objects:
+        hit = _hit(scene.camera, obj, pixel, ray)
+        closer = hit.hit & (hit.depth < nearest)
+        nearest = jnp.where(closer, hit.depth, nearest)
+        colour = jnp.where(closer, _shade(scene, obj, pixel, hit, ray[1], channels, dtype), colour)
+    return colour
 
 
 @compile_once(static=("shape", "supersample", "block_size"))
 def render(
-    scene: Scene, shape: tuple[int, int], *, supersample: int = 1, block_size: int = 16384
+    scene: Scene, shape: tuple[int, int], *, supersample: int = 1, block_size: int = 2**16
 ) -> Float[Array, "H W C"]:
     """Render a scene to an `(height, width, C)` image by casting one ray per (sub-)pixel.
 
@@ -329,6 +385,9 @@ def render(
         offsets = (jnp.arange(supersample, dtype=dtype) + 0.5) / supersample - 0.5
         sub = jnp.stack(jnp.meshgrid(offsets, offsets, indexing="xy"), axis=-1).reshape(-1, 2)
         shade = lambda p: jnp.mean(jax.vmap(lambda d: render_pixel(scene, p + d))(sub), axis=0)  # noqa: E731
-    image = jax.lax.map(shade, pixels, batch_size=min(block_size, pixels.shape[0]))
+    if pixels.shape[0] <= block_size:
+        image = jax.vmap(shade)(pixels)  # one block: no loop around it
+    else:
+        image = jax.lax.map(shade, pixels, batch_size=block_size)
     return image.reshape(height, width, -1)
 

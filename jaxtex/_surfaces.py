@@ -42,7 +42,16 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import as_float_array, as_shaped, check_shape
-from ._numerics import safe_arctan2, safe_divide, safe_norm, safe_normalize, safe_sqrt
+from ._numerics import (
+    dot,
+    matvec,
+    safe_arctan2,
+    safe_divide,
+    safe_norm,
+    safe_normalize,
+    safe_sqrt,
+    stack_computed,
+)
 
 TWO_PI = 2 * math.pi
 
@@ -184,8 +193,9 @@ class Plane(AbstractSurface):
         # Orthogonal projection, in (U, V) coordinates: the normal equations
         # [U·U U·V; U·V V·V] (u, v) = (U·d, V·d), solved by Cramer's rule.
         d = as_shaped("point", point, (3,)) - self.origin
-        uu, uv_, vv = self.u_axis @ self.u_axis, self.u_axis @ self.v_axis, self.v_axis @ self.v_axis
-        du, dv = self.u_axis @ d, self.v_axis @ d
+        u_axis, v_axis = self.u_axis, self.v_axis
+        uu, uv_, vv = dot(u_axis, u_axis), dot(u_axis, v_axis), dot(v_axis, v_axis)
+        du, dv = dot(u_axis, d), dot(v_axis, d)
         det = uu * vv - uv_ * uv_
         return jnp.stack([safe_divide(vv * du - uv_ * dv, det), safe_divide(uu * dv - uv_ * du, det)])
 
@@ -202,13 +212,13 @@ class Plane(AbstractSurface):
 
     def intersect(self, origin, direction, *, t_min=0.0):
         n = jnp.cross(self.u_axis, self.v_axis)
-        denom = n @ as_shaped("direction", direction, (3,))
-        t = safe_divide(n @ (self.origin - as_shaped("origin", origin, (3,))), denom)
+        denom = dot(n, as_shaped("direction", direction, (3,)))
+        t = safe_divide(dot(n, self.origin - as_shaped("origin", origin, (3,))), denom)
         hit = (denom != 0) & (t > t_min) & ~_axes_parallel(self.u_axis, self.v_axis)
         return jnp.where(hit, t, 0.0), hit
 
     def height_above(self, point):
-        return self._unit_normal() @ (as_shaped("point", point, (3,)) - self.origin)
+        return dot(self._unit_normal(), as_shaped("point", point, (3,)) - self.origin)
 
     def offset(self, distance):
         return eqx.tree_at(lambda p: p.origin, self, self.origin + distance * self._unit_normal())
@@ -256,35 +266,35 @@ class Cylinder(AbstractSurface):
         return (self.radius <= 0) | (self.height <= 0) | _frame_axis_is_zero(self.world_from_local)
 
     def _local(self, point, name="point"):
-        return self.world_from_local.T @ (as_shaped(name, point, (3,)) - self.center)
+        return matvec(self.world_from_local.T, as_shaped(name, point, (3,)) - self.center)
 
     def point(self, uv):
         uv = as_shaped("uv", uv, (2,))
         phi = TWO_PI * uv[0]
         z = self.height * (0.5 - uv[1])
         local = jnp.stack([self.radius * jnp.cos(phi), self.radius * jnp.sin(phi), z])
-        return self.center + self.world_from_local @ local
+        return self.center + matvec(self.world_from_local, local)
 
     def uv(self, point):
         x, y, z = self._local(point)
         phi = safe_arctan2(y, x)
         u = jnp.where(phi < 0, phi + TWO_PI, phi) / TWO_PI
-        return jnp.stack([u, 0.5 - safe_divide(z, self.height)])
+        return stack_computed([u, 0.5 - safe_divide(z, self.height)])
 
     def normal(self, uv):
         phi = TWO_PI * as_shaped("uv", uv, (2,))[0]
-        return self.world_from_local @ jnp.stack([jnp.cos(phi), jnp.sin(phi), jnp.zeros_like(phi)])
+        return matvec(self.world_from_local, jnp.stack([jnp.cos(phi), jnp.sin(phi), jnp.zeros_like(phi)]))
 
     def tangents(self, uv):
         phi = TWO_PI * as_shaped("uv", uv, (2,))[0]
         zero = jnp.zeros_like(phi)
         p_u = TWO_PI * self.radius * jnp.stack([-jnp.sin(phi), jnp.cos(phi), zero])
         p_v = jnp.stack([zero, zero, -self.height * jnp.ones_like(phi)])
-        return self.world_from_local @ p_u, self.world_from_local @ p_v
+        return matvec(self.world_from_local, p_u), matvec(self.world_from_local, p_v)
 
     def intersect(self, origin, direction, *, t_min=0.0):
         o = self._local(origin, "origin")
-        d = self.world_from_local.T @ as_shaped("direction", direction, (3,))
+        d = matvec(self.world_from_local.T, as_shaped("direction", direction, (3,)))
         a = d[0] ** 2 + d[1] ** 2
         b = 2 * (o[0] * d[0] + o[1] * d[1])
         c = o[0] ** 2 + o[1] ** 2 - self.radius**2
@@ -297,7 +307,7 @@ class Cylinder(AbstractSurface):
 
     def height_above(self, point):
         x, y, _ = self._local(point)
-        return safe_norm(jnp.stack([x, y])) - self.radius
+        return safe_sqrt(x * x + y * y) - self.radius
 
     def offset(self, distance):
         return Cylinder(self.center, self.radius + distance, self.height, self.world_from_local, shell=True)
@@ -334,17 +344,17 @@ class Sphere(AbstractSurface):
         return jnp.stack([jnp.sin(theta) * jnp.cos(phi), jnp.sin(theta) * jnp.sin(phi), jnp.cos(theta)])
 
     def point(self, uv):
-        return self.center + self.radius * (self.world_from_local @ self._direction(uv))
+        return self.center + self.radius * matvec(self.world_from_local, self._direction(uv))
 
     def uv(self, point):
-        x, y, z = self.world_from_local.T @ (as_shaped("point", point, (3,)) - self.center)
+        x, y, z = matvec(self.world_from_local.T, as_shaped("point", point, (3,)) - self.center)
         phi = safe_arctan2(y, x)
         # θ by arctan2 rather than arccos(z/|p|): arccos has infinite slope at the poles.
-        theta = safe_arctan2(safe_norm(jnp.stack([x, y])), z)
-        return jnp.stack([jnp.where(phi < 0, phi + TWO_PI, phi) / TWO_PI, theta / math.pi])
+        theta = safe_arctan2(safe_sqrt(x * x + y * y), z)
+        return stack_computed([jnp.where(phi < 0, phi + TWO_PI, phi) / TWO_PI, theta / math.pi])
 
     def normal(self, uv):
-        return self.world_from_local @ self._direction(uv)
+        return matvec(self.world_from_local, self._direction(uv))
 
     def tangents(self, uv):
         uv = as_shaped("uv", uv, (2,))
@@ -352,12 +362,12 @@ class Sphere(AbstractSurface):
         s, c = jnp.sin(theta), jnp.cos(theta)
         p_u = TWO_PI * self.radius * jnp.stack([-s * jnp.sin(phi), s * jnp.cos(phi), jnp.zeros_like(phi)])
         p_v = math.pi * self.radius * jnp.stack([c * jnp.cos(phi), c * jnp.sin(phi), -s])
-        return self.world_from_local @ p_u, self.world_from_local @ p_v
+        return matvec(self.world_from_local, p_u), matvec(self.world_from_local, p_v)
 
     def intersect(self, origin, direction, *, t_min=0.0):
         o = as_shaped("origin", origin, (3,)) - self.center
         d = as_shaped("direction", direction, (3,))
-        t_near, t_far, real = _solve_quadratic(d @ d, 2 * (o @ d), o @ o - self.radius**2)
+        t_near, t_far, real = _solve_quadratic(dot(d, d), 2 * dot(o, d), dot(o, o) - self.radius**2)
         # A traced radius ≤ 0 is no sphere: no hit (the check at construction cannot see it).
         real = real & (self.shell | (self.radius > 0))
         return _pick_root(t_near, t_far, real & (t_near > t_min), real & (t_far > t_min))

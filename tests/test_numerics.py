@@ -1,0 +1,74 @@
+"""The NaN-safe elementary operations of `jaxtex._numerics`: the fast arctangent and the small products."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxtex._numerics import arctan2_polynomial, dot, matvec, safe_arctan2
+
+
+def _ulps(approx, exact):
+    """|approx − exact| in units of float32's spacing at exact."""
+    spacing = np.spacing(np.abs(exact).astype(np.float32)).astype(np.float64)
+    return np.abs(approx.astype(np.float64) - exact) / spacing
+
+
+def _points():
+    """Random points of every octant and scale, the axes and the diagonals (float32)."""
+    rng = np.random.default_rng(0)
+    random = rng.normal(size=(2, 100_000)) * 10.0 ** rng.uniform(-6, 6, size=(1, 100_000))
+    t = np.array([1.0, 2.5e-3, 7e5])
+    axes = np.concatenate([np.stack([t, 0 * t]), np.stack([0 * t, t]), np.stack([-t, 0 * t]),
+                           np.stack([0 * t, -t]), np.stack([t, t]), np.stack([-t, t]),
+                           np.stack([t, -t]), np.stack([-t, -t])], axis=1)  # fmt: skip
+    return np.concatenate([random, axes], axis=1).astype(np.float32)
+
+
+def test_arctan2_polynomial_is_within_its_stated_bound_of_the_true_angle():
+    y, x = _points()
+    exact = np.arctan2(y.astype(np.float64), x.astype(np.float64))
+    approx = np.asarray(jax.jit(arctan2_polynomial)(y, x))
+    assert approx.dtype == np.float32
+    nonzero = exact != 0
+    assert _ulps(approx[nonzero], exact[nonzero]).max() <= 2.5
+    np.testing.assert_array_equal(approx[~nonzero], 0.0)
+
+
+def test_safe_arctan2_is_the_polynomial_in_float32_and_arctan2_in_float64():
+    y, x = _points()[:, :1000]
+    safe, polynomial, exact = (jax.jit(f) for f in (safe_arctan2, arctan2_polynomial, jnp.arctan2))
+    np.testing.assert_array_equal(np.asarray(safe(y, x)), np.asarray(polynomial(y, x)))
+    y64, x64 = jnp.asarray(y, jnp.float64), jnp.asarray(x, jnp.float64)
+    np.testing.assert_array_equal(np.asarray(safe(y64, x64)), np.asarray(exact(y64, x64)))
+
+
+@pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
+def test_safe_arctan2_at_the_origin_is_zero_with_a_zero_gradient(dtype):
+    zero = jnp.zeros((), dtype)
+    value, grad = jax.jit(jax.value_and_grad(safe_arctan2, argnums=(0, 1)))(zero, zero)
+    assert float(value) == 0.0
+    assert [float(g) for g in grad] == [0.0, 0.0]
+
+
+def test_the_float32_gradient_is_arctan2s():
+    # ∂/∂y = x / r², ∂/∂x = −y / r²; the polynomial's derivative within float32 rounding.
+    y, x = _points()[:, :2000]
+    keep = (np.hypot(x, y) > 1e-3) & (np.hypot(x, y) < 1e3)
+    y, x = y[keep], x[keep]
+    gy, gx = jax.jit(jax.vmap(jax.grad(safe_arctan2, argnums=(0, 1))))(y, x)
+    r = np.hypot(x.astype(np.float64), y.astype(np.float64))
+    # r² ∂/∂y = x and r² ∂/∂x = −y, to 2e-5 of r (the gradient's scale times r²).
+    assert np.all(np.abs(np.asarray(gy) * r**2 - x) <= 2e-5 * r)
+    assert np.all(np.abs(np.asarray(gx) * r**2 + y) <= 2e-5 * r)
+
+
+def test_dot_and_matvec_are_the_products():
+    rng = np.random.default_rng(1)
+    a, b, m = rng.normal(size=(5, 3)), rng.normal(size=(5, 3)), rng.normal(size=(5, 2, 3))
+    # Batched by broadcasting and under vmap (as the renderer calls them): the same.
+    both = jax.jit(lambda a, b, m: (dot(a, b), matvec(m, a), jax.vmap(dot)(a, b)))
+    by_broadcast, products, by_vmap = (np.asarray(r) for r in both(a, b, m))
+    np.testing.assert_allclose(by_broadcast, np.einsum("bi,bi->b", a, b), rtol=1e-13)
+    np.testing.assert_allclose(products, np.einsum("bij,bj->bi", m, a), rtol=1e-13)
+    np.testing.assert_allclose(by_vmap, by_broadcast, rtol=1e-15)
