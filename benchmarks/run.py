@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/run.py              # full run (10–15 minutes on 2 cores), writes RESULTS.md
     .venv/bin/python benchmarks/run.py --quick      # smoke run (a few minutes), prints the page instead
     .venv/bin/python benchmarks/run.py --accuracy   # also rerun accuracy.py (accuracy.md, 3–6 minutes more)
+    .venv/bin/python benchmarks/run.py --only warps,renders --out PAGE.md   # some sections (device.sh)
 
 Each section runs in its own process (`python benchmarks/X.py`, from the
 repository root), so that one cannot disturb the next and each starts with
@@ -78,6 +79,13 @@ def run_script(args: list[str]) -> tuple[bool, str, float]:
     return True, done.stdout.strip(), seconds
 
 
+def chosen(heading: str, only: str | None) -> bool:
+    """Whether `--only` (comma-separated words, matched against the start of headings) names `heading`."""
+    if only is None:
+        return True
+    return any(heading.lower().startswith(word.strip().lower()) for word in only.split(",") if word.strip())
+
+
 def command(args: list[str]) -> str:
     return "`.venv/bin/python " + " ".join(args) + "`"
 
@@ -150,14 +158,21 @@ def main() -> None:
     )
     parser.add_argument("--accuracy", action="store_true", help="also rerun accuracy.py (several minutes)")
     parser.add_argument("--out", help="where to write the page (default: RESULTS.md; with --quick: stdout)")
+    parser.add_argument("--only", help="comma-separated sections, each named by its heading's first word(s)")
     args = parser.parse_args()
     out = args.out or ("-" if args.quick else str(HERE / "RESULTS.md"))
     info = common.machine()
     started = time.perf_counter()
     body, failed = [], []
-    results = [section(heading, script, args.quick) for heading, script in SECTIONS]
-    results += [memory_section(args.quick), accuracy_section(args.accuracy)]
-    headings = [heading for heading, _ in SECTIONS] + ["Memory", "Accuracy"]
+    sections = [(h, s) for h, s in SECTIONS if chosen(h, args.only)]
+    results = [section(heading, script, args.quick) for heading, script in sections]
+    headings = [heading for heading, _ in sections]
+    if chosen("Memory", args.only):
+        results.append(memory_section(args.quick))
+        headings.append("Memory")
+    if chosen("Accuracy", args.only):
+        results.append(accuracy_section(args.accuracy))
+        headings.append("Accuracy")
     for heading, (ok, lines, _) in zip(headings, results):
         body += lines
         if not ok:
