@@ -11,6 +11,7 @@ import functools
 import itertools
 import warnings
 from collections.abc import Callable
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -20,6 +21,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import as_shaped, check_option, float_dtype
 from ._coords import uv_to_pixel
+from ._cotangent import window_tangent
 
 # Keys' cubic convolution parameter. a = −½ is Catmull-Rom, the only Keys
 # kernel that reproduces quadratics (Keys 1981), and the kernel of
@@ -292,16 +294,142 @@ def interpolate(
     return value, jnp.clip(weight_inside, 0, 1)
 
 
-def remap_with_coverage(
+class _Cell(NamedTuple):
+    """A bilinear lookup's 2×2 window of taps: where it is and what each tap weighs (see `_cell`)."""
+
+    valid: Array  # the point's validity, non-finite coordinates included
+    row: Array  # int32 top-left tap of the reduced coordinates, before wrapping
+    col: Array
+    index: list  # per tap ab = 00, 01, 10, 11: the flat row index into the image, wrapped
+    weight: list  # w_ab = wy_a · wx_b
+    masked: list  # w_ab where the tap lies inside the image (and the point is valid), else 0
+    d_x: list  # ∂w_ab/∂x = wy_a · (±1), masked like the weight where the wrap is "border"
+    d_y: list
+
+
+def _cell(x, y, valid, height: int, width: int, wrap: str) -> _Cell:
+    """The taps of `interpolate(filter="bilinear")` at (x, y), with the derivatives of their weights.
+
+    The same reduction, indices and masks as `interpolate`; a clamp's clipped
+    coordinate moves no weight onto the image (its taps are both outside, or
+    both the edge texel), so ∂w/∂x taken at the reduced coordinate is the
+    derivative of the lookup there too.
+    """
+    valid = valid & jnp.isfinite(x) & jnp.isfinite(y)
+    x, shift_x = _reduced(x, valid, width, wrap, 1)
+    y, shift_y = _reduced(y, valid, height, wrap, 1)
+    fix = WRAPS[wrap][0]
+    cell = _Cell(valid, jnp.floor(y).astype(jnp.int32), jnp.floor(x).astype(jnp.int32), [], [], [], [], [])
+    # Tap a (b) is the lower (a = 0) or upper (a = 1) row (column): its weight's slope is ∓1.
+    for (a, (iy, wy)), (b, (ix, wx)) in itertools.product(enumerate(_bilinear_taps(y)),
+                                                          enumerate(_bilinear_taps(x))):  # fmt: skip
+        row, col = iy + shift_y, ix + shift_x
+        inside = valid & (row >= 0) & (row < height) & (col >= 0) & (col < width)
+        iy, ix = iy.astype(jnp.int32), ix.astype(jnp.int32)
+        cell.index.append(fix(iy, height) * width + fix(ix, width))
+        weight = wy * wx
+        cell.weight.append(weight)
+        cell.masked.append(jnp.where(inside, weight, 0))
+        keep = inside if wrap == "border" else valid
+        cell.d_x.append(jnp.where(keep, wy if b else -wy, 0))
+        cell.d_y.append(jnp.where(keep, wx if a else -wx, 0))
+    return cell
+
+
+def _spread(t, channels: int):
+    """t repeated over a minor axis of `channels`, by a concatenate (see `weighted`)."""
+    return jnp.concatenate([t[..., None]] * channels, axis=-1)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(5, 6))
+def bilinear(rows, x, y, valid, border, shape: tuple[int, int], options: tuple[str, str]):
+    """`interpolate(filter="bilinear")`'s value on the texels `rows` (`(H·W, C)`) of an image of `shape`.
+
+    The same value, with a derivative written out (docs/performance.md, "The
+    image gradient"): the slopes ∂/∂x and ∂/∂y from the four texels of the
+    point, v_x = Σ_ab (∂w_ab/∂x) · T_ab (T_ab the texel, or the border value
+    where it lies outside), so that the coordinates' cotangent is a product
+    per point; and the image's tangent in the formulation `options[1]`
+    (`_cotangent.window_tangent`), whose transpose is the image gradient.
+    `options` is `(wrap, image_gradient)`.
+    """
+    height, width = shape
+    wrap, _ = options
+
+    def fetch(iy, ix):
+        return take_rows(rows, iy * width + ix)
+
+    return interpolate(fetch, x, y, valid, height, width, filter="bilinear", wrap=wrap, border=border)[0]
+
+
+def _combine(cell, texels, border, wrap):
+    """`interpolate`'s bilinear value from the taps' texels; and its outside weight (the border's share)."""
+    value = None
+    for weight, masked, texel in zip(cell.weight, cell.masked, texels):
+        term = weighted(masked if wrap == "border" else weight, texel)
+        value = term if value is None else value + term
+    if wrap == "border":
+        outside = jnp.where(cell.valid, sum(cell.weight) - sum(cell.masked), 1)
+        return value + weighted(outside, border.reshape((1,) * outside.ndim + border.shape)), outside
+    return jnp.where(cell.valid[..., None], value, jnp.broadcast_to(border, value.shape)), None
+
+
+def _slope(weights, texels, border, wrap):
+    """Σ_ab (∂w_ab/∂x) · T_ab from the taps' texels; with the border wrap, the masked share is `border`'s."""
+    slope = sum(weighted(w, texel) for w, texel in zip(weights, texels))
+    if wrap == "border":
+        slope = slope - weighted(sum(weights), border.reshape((1,) * weights[0].ndim + border.shape))
+    return slope
+
+
+@functools.partial(bilinear.defjvp, symbolic_zeros=True)
+def _bilinear_jvp(shape, options, primals, tangents):
+    rows, x, y, valid, border = primals
+    d_rows, d_x, d_y, _, d_border = tangents
+    (height, width), (wrap, image_gradient) = shape, options
+    cell = _cell(x, y, valid, height, width, wrap)
+    texels = [take_rows(rows, index) for index in cell.index]
+    value, outside = _combine(cell, texels, border, wrap)
+    channels = rows.shape[1]
+    terms = []
+    for d, weights in ((d_x, cell.d_x), (d_y, cell.d_y)):
+        if not isinstance(d, SymbolicZero):
+            # Zero at invalid points, where the coordinate may be NaN and its tangent too.
+            d = jnp.where(cell.valid, d, 0)
+            terms.append(_spread(d, channels) * _slope(weights, texels, border, wrap))
+    if not isinstance(d_rows, SymbolicZero):
+        weights = jnp.where(cell.valid[..., None], jnp.stack(cell.weight, axis=-1), 0)
+        weights = weights.reshape(weights.shape[:-1] + (2, 2))
+        image = d_rows.reshape(height, width, channels)
+        terms.append(window_tangent(image, cell.row, cell.col, weights, wrap=wrap,
+                                    image_gradient=image_gradient))  # fmt: skip
+    if not isinstance(d_border, SymbolicZero):
+        d_border = d_border.reshape((1,) * cell.valid.ndim + d_border.shape)
+        if wrap == "border":
+            terms.append(weighted(outside, d_border))
+        else:
+            terms.append(jnp.where(cell.valid[..., None], 0, jnp.broadcast_to(d_border, value.shape)))
+    tangent = sum(terms[1:], terms[0]) if terms else jnp.zeros_like(value)
+    return value, tangent
+
+
+def lookup_with_coverage(
     image: Float[Array, "H W C"],
-    source_xy: Float[Array, "*batch 2"],
+    x: Float[Array, "*batch"],
+    y: Float[Array, "*batch"],
     valid: Bool[Array, "*batch"],
     *,
     filter: str,
     wrap: str,
     border,
+    image_gradient: str = "auto",
 ) -> tuple[Float[Array, "*batch C"], Float[Array, "*batch"]]:
-    """`remap`, plus where `valid` is False the border value, plus the coverage (see `interpolate`)."""
+    """`remap` at (x, y), plus where `valid` is False the border value, plus the coverage (see `interpolate`).
+
+    With `filter="bilinear"` the value is `bilinear`'s, whose derivative is
+    written out, its image gradient in the formulation `image_gradient`
+    (`_cotangent.IMAGE_GRADIENTS`).
+    """
     height, width, channels = image.shape
     border = border_vector(border, channels, image.dtype)
 
@@ -310,12 +438,19 @@ def remap_with_coverage(
     def fetch(iy, ix):
         return take_rows(rows, iy * width + ix)
 
-    value, coverage = interpolate(
-        fetch, source_xy[..., 0], source_xy[..., 1], valid, height, width,
-        filter=filter, wrap=wrap, border=border,
-    )
+    value, coverage = interpolate(fetch, x, y, valid, height, width, filter=filter, wrap=wrap, border=border)
+    if filter == "bilinear":
+        # The same value (the gathers above are then dead code), differentiated by `_bilinear_jvp`.
+        value = bilinear(rows, x, y, valid, border, (height, width), (wrap, image_gradient))
     # A no-op on values (docs/performance.md, "The optimization barrier").
     return lax.optimization_barrier(value), coverage
+
+
+def remap_with_coverage(
+    image: Float[Array, "H W C"], source_xy: Float[Array, "*batch 2"], valid: Bool[Array, "*batch"], **options
+) -> tuple[Float[Array, "*batch C"], Float[Array, "*batch"]]:
+    """`lookup_with_coverage` at `source_xy = (x, y)`."""
+    return lookup_with_coverage(image, source_xy[..., 0], source_xy[..., 1], valid, **options)
 
 
 def remap(

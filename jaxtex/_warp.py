@@ -16,11 +16,12 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import as_shaped, check_option, check_positive_int, float_dtype
 from ._coords import to_uv
+from ._cotangent import IMAGE_GRADIENTS
 from ._filters import EWA, AbstractFilter, Anisotropic, resolve_filter
 from ._mipmap import MipMap, build_mipmap, check_mipmap
 from ._numerics import safe_divide
 from ._projective import invert_homography
-from ._sampling import FILTERS, WRAPS, border_vector, check_image, remap_with_coverage
+from ._sampling import FILTERS, WRAPS, border_vector, check_image, lookup_with_coverage
 
 
 def _check_out_shape(out_shape) -> tuple[int, int]:
@@ -96,16 +97,19 @@ class _WarpPlan(NamedTuple):
     return_mask: bool
     supersample: int
     block_size: int
+    image_gradient: str
 
     @staticmethod
-    def of(spec, out_shape, wrap, return_mask, supersample, block_size) -> "_WarpPlan":
+    def of(spec, out_shape, wrap, return_mask, supersample, block_size, image_gradient) -> "_WarpPlan":
         """The options checked, `block_size` defaulted by the filter."""
         check_option("wrap", wrap, WRAPS)
+        check_option("image_gradient", image_gradient, IMAGE_GRADIENTS)
         if block_size is None:
             block_size = SKIPPING_BLOCK_SIZE if isinstance(spec, (Anisotropic, EWA)) else BLOCK_SIZE
         supersample = check_positive_int("supersample", supersample)
         block_size = check_positive_int("block_size", block_size)
-        return _WarpPlan(_check_out_shape(out_shape), wrap, bool(return_mask), supersample, block_size)
+        return _WarpPlan(_check_out_shape(out_shape), wrap, bool(return_mask), supersample, block_size,
+                         image_gradient)
 
 
 def warp_backward(
@@ -124,6 +128,7 @@ def warp_backward(
     axes: str | None = None,
     mipmap: MipMap | None = None,
     block_size: int | None = None,
+    image_gradient: str = "auto",
 ) -> Float[Array, "h w C"] | tuple[Float[Array, "h w C"], Float[Array, "h w"]]:
     """Backward ("pull") warp: each destination pixel p samples the source at H⁻¹ p.
 
@@ -160,12 +165,20 @@ def warp_backward(
       sub-samples are one pass each, accumulated. Default: 2¹⁶ pixels for
       `"anisotropic"` and `"ewa"`, 2¹⁸ for the others (docs/performance.md,
       "Block sizes").
+    - `image_gradient`: how reverse mode forms the gradient with respect to
+      `image` of a bilinear lookup (`filter="bilinear"`): `"scatter"`, one
+      scatter-add of each pixel's 2×2 taps; `"sorted"`, the taps sorted by
+      texel and summed per texel first, then scattered at unique indices, which
+      stays fast where many pixels tap one texel on GPUs, whose f32
+      scatter-add serializes there; `"auto"` (default), `"scatter"` on CPU and
+      `"sorted"` elsewhere (docs/performance.md, "The image gradient"). Values
+      and other derivatives are the same.
 
     **Returns:** the warped `(height, width, C)` image, and the mask if asked.
     """
     options = {"max_anisotropy": max_anisotropy, "lod_bias": lod_bias, "measure": measure, "axes": axes}
     spec = resolve_filter(filter, **options)
-    plan = _WarpPlan.of(spec, out_shape, wrap, return_mask, supersample, block_size)
+    plan = _WarpPlan.of(spec, out_shape, wrap, return_mask, supersample, block_size, image_gradient)
     # One jitted program (docs/performance.md, "Jitted programs").
     return _warp_backward(image, H, border, mipmap, spec, plan)
 
@@ -199,9 +212,8 @@ def _plain_warp(image, src_from_dst, border, filter_name, plan):
     """A level-0 filter without sub-samples: one fused pass over the output."""
     xs, ys = _grid_axes(plan.out_shape, image.dtype)
     x, y, _, valid = _preimages(src_from_dst, xs, ys, own_kernels=image.shape[2] > 1)
-    value, coverage = remap_with_coverage(
-        image, jnp.stack([x, y], axis=-1), valid, filter=filter_name, wrap=plan.wrap, border=border
-    )
+    value, coverage = lookup_with_coverage(image, x, y, valid, filter=filter_name, wrap=plan.wrap,
+                                           border=border, image_gradient=plan.image_gradient)  # fmt: skip
     return (value, coverage) if plan.return_mask else value
 
 
@@ -225,8 +237,8 @@ def _coverage(pull, x, y, valid):
     """
     if not pull.plan.return_mask:
         return jnp.zeros((), pull.image.dtype)
-    _, coverage = remap_with_coverage(pull.image, jnp.stack([x, y], axis=-1), valid, filter="bilinear",
-                                      wrap=pull.plan.wrap, border=pull.border)  # fmt: skip
+    _, coverage = lookup_with_coverage(pull.image, x, y, valid, filter="bilinear",
+                                       wrap=pull.plan.wrap, border=pull.border)  # fmt: skip
     return coverage
 
 
@@ -234,9 +246,9 @@ def _level0_samples(pull, ys, dx, dy):
     """Value and coverage of one sub-sample (offset dx, dy) of each pixel of rows `ys`, level-0 filter."""
     xs, _ = _grid_axes(pull.plan.out_shape, pull.image.dtype)
     x, y, _, valid = _preimages(pull.src_from_dst, xs + dx, ys + dy, own_kernels=pull.image.shape[2] > 1)
-    q = jnp.stack([x, y], axis=-1)
-    value, coverage = remap_with_coverage(pull.image, q, valid, filter=pull.spec.name, wrap=pull.plan.wrap,
-                                          border=pull.border)  # fmt: skip
+    value, coverage = lookup_with_coverage(pull.image, x, y, valid, filter=pull.spec.name,
+                                           wrap=pull.plan.wrap, border=pull.border,
+                                           image_gradient=pull.plan.image_gradient)  # fmt: skip
     if pull.spec.name != "bilinear":
         coverage = _coverage(pull, x, y, valid)  # the mask is bilinear's, whatever the filter
     elif not pull.plan.return_mask:
