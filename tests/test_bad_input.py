@@ -290,6 +290,7 @@ SPECS: dict[str, Spec] = {
             "filter": ("option", "bilinear"),
             "wrap": ("option", "border"),
             "supersample": ("count", 1),
+            "image_gradient": ("option", "auto"),
         },
     ),
     "warp_forward": Spec(

@@ -1,0 +1,110 @@
+"""The bilinear lookup's written-out derivative against the plain one, and its image-gradient formulations.
+
+`_sampling.bilinear` differentiates by a hand-written JVP (slopes from the
+gathered texels, the image tangent by `_cotangent.window_tangent`); the
+reference here is JAX's own derivative of the same lookup, `interpolate`
+over plain row gathers, whose transpose is one scatter-add per tap. Points
+crowd a few texels (a magnification), the case the contention-safe
+`"sorted"` formulation is for; every wrap, invalid points included.
+"""
+
+import re
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxtex
+from jaxtex import _sampling
+
+HEIGHT, WIDTH, CHANNELS = 4, 5, 3
+RNG = np.random.default_rng(20)
+IMAGE = RNG.random((HEIGHT, WIDTH, CHANNELS))
+# 60 points in the 2×2 texels around (1.5, 1.5), the rest anywhere, copies and margins included; two invalid.
+CROWD = 1 + RNG.random((60, 2)) * 1.0
+SPREAD = RNG.uniform(-7, 13, size=(20, 2))
+XY = np.concatenate([CROWD, SPREAD, [[np.nan, 1.0], [2.0, np.inf]]])
+VALID = np.all(np.isfinite(XY), axis=-1)
+COTANGENT = RNG.normal(size=(len(XY), CHANNELS))
+BORDER = np.array([0.25, -0.5, 0.75])
+# The two ways `_cotangent.extended` pads (zeros; the mirror's whole extra period); the other wraps'
+# gradients are checked against finite differences in test_sampling.py, through the same code.
+WRAPS = ("border", "mirror")
+FORMS = {"border": ("sorted",), "mirror": ("scatter", "sorted")}  # "scatter" with "border": test_sampling.py
+
+
+def _plain(image, xy, border, wrap):
+    """The lookup as `interpolate` over plain row gathers, derivatives by JAX."""
+    rows = image.reshape(HEIGHT * WIDTH, CHANNELS)
+    value, _ = _sampling.interpolate(
+        lambda iy, ix: _sampling.take_rows(rows, iy * WIDTH + ix), xy[..., 0], xy[..., 1], jnp.asarray(VALID),
+        HEIGHT, WIDTH, filter="bilinear", wrap=wrap, border=border,
+    )  # fmt: skip
+    return value
+
+
+def _written_out(image, xy, border, wrap, image_gradient):
+    value, _ = _sampling.remap_with_coverage(image, xy, jnp.asarray(VALID), filter="bilinear", wrap=wrap,
+                                             border=border, image_gradient=image_gradient)  # fmt: skip
+    return value
+
+
+@jax.jit
+def _gradients(image, xy, border):
+    """Per wrap: the plain VJP and each formulation's, of (image, xy, border), at one cotangent."""
+    out = {}
+    for wrap in WRAPS:
+        out[wrap, "plain"] = jax.vjp(lambda *a, wrap=wrap: _plain(*a, wrap), image, xy, border)[1](COTANGENT)
+        for form in FORMS[wrap]:
+
+            def f(*a, wrap=wrap, form=form):
+                return _written_out(*a, wrap, form)
+
+            out[wrap, form] = jax.vjp(f, image, xy, border)[1](COTANGENT)
+    return out
+
+
+@pytest.fixture(scope="module")
+def gradients():
+    with jax.enable_x64(True):
+        return jax.device_get(_gradients(jnp.asarray(IMAGE), jnp.asarray(XY), jnp.asarray(BORDER)))
+
+
+@pytest.mark.parametrize("wrap, form", [(wrap, form) for wrap in WRAPS for form in FORMS[wrap]])
+def test_each_image_gradient_equals_the_plain_vjp_in_float64(gradients, wrap, form):
+    for name, plain, ours in zip(("image", "xy", "border"), gradients[wrap, "plain"], gradients[wrap, form]):
+        assert np.all(np.isfinite(ours)), name
+        np.testing.assert_allclose(ours, plain, rtol=1e-12, atol=1e-12, err_msg=f"∂/∂{name}")
+
+
+def test_the_sorted_form_matches_in_forward_mode_too():
+    # Gauss-Newton fits use jvp / linearize: the "sorted" tangent itself, not only its transpose.
+    with jax.enable_x64(True):
+        primals = (jnp.asarray(IMAGE), jnp.asarray(XY), jnp.asarray(BORDER))
+        tangents = tuple(jnp.asarray(RNG.normal(size=p.shape)) for p in primals)
+        plain = jax.jit(lambda p, t: jax.jvp(lambda *a: _plain(*a, "repeat"), p, t)[1])(primals, tangents)
+        ours = jax.jit(lambda p, t: jax.jvp(lambda *a: _written_out(*a, "repeat", "sorted"), p, t)[1])(
+            primals, tangents
+        )
+        np.testing.assert_allclose(ours, plain, rtol=1e-12, atol=1e-12)
+
+
+def test_warp_backward_takes_the_formulation_asked_for():
+    # Traced only (no compile): the option reaches the lookup's reverse pass, and only its image part.
+    def primitives(form, argnums):
+        def loss(image, H):
+            return jnp.sum(jaxtex.warp_backward(image, H, (24, 30), image_gradient=form) ** 2)
+
+        jaxpr = jax.make_jaxpr(jax.grad(loss, argnums=argnums))(jnp.asarray(IMAGE, jnp.float32), jnp.eye(3))
+        return set(re.findall(r"= ([\w-]+)\[", str(jaxpr)))
+
+    assert {"sort", "scatter-add"} <= primitives("sorted", 0)
+    assert "sort" not in primitives("scatter", 0) and "scatter-add" in primitives("scatter", 0)
+    assert not {"sort", "scatter-add"} & primitives("sorted", 1)  # ∂/∂H needs no scatter
+    assert {"platform_index", "sort", "scatter-add"} <= primitives("auto", 0)
+
+
+def test_an_unknown_image_gradient_is_refused():
+    with pytest.raises(ValueError, match="image_gradient"):
+        jax.eval_shape(lambda im: jaxtex.warp_backward(im, np.eye(3), (2, 2), image_gradient="atomic"), IMAGE)
