@@ -25,7 +25,6 @@ is (docs/performance.md, "The image gradient"):
 is lowered (`jax.lax.platform_dependent`).
 """
 
-import jax
 import jax.numpy as jnp
 from jax import lax
 from jaxtyping import Array, Float, Int
@@ -127,9 +126,3 @@ def window_tangent(
         return lax.platform_dependent(table, index, weights, cpu=_scatter_form, default=_sorted_form)
     return _FORMS[image_gradient](table, index, weights)
 
-
-def resolved(image_gradient: str) -> str:
-    """The formulation "auto" lowers to on the default backend (for benchmarks' labels)."""
-    if image_gradient != "auto":
-        return image_gradient
-    return "scatter" if jax.default_backend() == "cpu" else "sorted"
