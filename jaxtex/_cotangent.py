@@ -52,15 +52,21 @@ def extended(image: Float[Array, "H W C"], wrap: str) -> Float[Array, "He We C"]
     return jnp.pad(image, pads, mode=_PAD_MODES[wrap])
 
 
-def _scatter_form(table, index, weights):
-    """The windows gathered by one `lax.gather` of (2, 2, C) slices; transposed, one scatter-add."""
+def gather_windows(
+    table: Float[Array, "He We C"], index: Int[Array, "*batch 2"]
+) -> Float[Array, "*batch 2 2 C"]:
+    """`table[i : i + 2, j : j + 2]` at each in-range `index = (i, j)`: one gather of (2, 2, C) slices."""
     batch = index.ndim - 1
     dims = lax.GatherDimensionNumbers(
         offset_dims=(batch, batch + 1, batch + 2), collapsed_slice_dims=(), start_index_map=(0, 1)
     )
     mode = lax.GatherScatterMode.PROMISE_IN_BOUNDS
-    window = lax.gather(table, index, dims, (2, 2, table.shape[2]), mode=mode)
-    return jnp.sum(weights[..., None] * window, axis=(-3, -2))
+    return lax.gather(table, index, dims, (2, 2, table.shape[2]), mode=mode)
+
+
+def _scatter_form(table, index, weights):
+    """The windows gathered at once (`gather_windows`); transposed, one scatter-add of 2×2×C windows."""
+    return jnp.sum(weights[..., None] * gather_windows(table, index), axis=(-3, -2))
 
 
 def _segmented_copy(values, head):

@@ -21,7 +21,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import as_shaped, check_option, float_dtype
 from ._coords import uv_to_pixel
-from ._cotangent import window_tangent
+from ._cotangent import LOW, extended, gather_windows, window_tangent
 
 # Keys' cubic convolution parameter. a = −½ is Catmull-Rom, the only Keys
 # kernel that reproduces quadratics (Keys 1981), and the kernel of
@@ -300,39 +300,21 @@ class _Cell(NamedTuple):
     valid: Array  # the point's validity, non-finite coordinates included
     row: Array  # int32 top-left tap of the reduced coordinates, before wrapping
     col: Array
-    index: list  # per tap ab = 00, 01, 10, 11: the flat row index into the image, wrapped
-    weight: list  # w_ab = wy_a · wx_b
+    weight: list  # per tap ab = 00, 01, 10, 11: w_ab = wy_a · wx_b
     masked: list  # w_ab where the tap lies inside the image (and the point is valid), else 0
-    d_x: list  # ∂w_ab/∂x = wy_a · (±1), masked like the weight where the wrap is "border"
-    d_y: list
 
 
 def _cell(x, y, valid, height: int, width: int, wrap: str) -> _Cell:
-    """The taps of `interpolate(filter="bilinear")` at (x, y), with the derivatives of their weights.
-
-    The same reduction, indices and masks as `interpolate`; a clamp's clipped
-    coordinate moves no weight onto the image (its taps are both outside, or
-    both the edge texel), so ∂w/∂x taken at the reduced coordinate is the
-    derivative of the lookup there too.
-    """
+    """The taps of `interpolate(filter="bilinear")` at (x, y): the same reduction, weights and masks."""
     valid = valid & jnp.isfinite(x) & jnp.isfinite(y)
     x, shift_x = _reduced(x, valid, width, wrap, 1)
     y, shift_y = _reduced(y, valid, height, wrap, 1)
-    fix = WRAPS[wrap][0]
-    cell = _Cell(valid, jnp.floor(y).astype(jnp.int32), jnp.floor(x).astype(jnp.int32), [], [], [], [], [])
-    # Tap a (b) is the lower (a = 0) or upper (a = 1) row (column): its weight's slope is ∓1.
-    for (a, (iy, wy)), (b, (ix, wx)) in itertools.product(enumerate(_bilinear_taps(y)),
-                                                          enumerate(_bilinear_taps(x))):  # fmt: skip
+    cell = _Cell(valid, jnp.floor(y).astype(jnp.int32), jnp.floor(x).astype(jnp.int32), [], [])
+    for (iy, wy), (ix, wx) in itertools.product(_bilinear_taps(y), _bilinear_taps(x)):
         row, col = iy + shift_y, ix + shift_x
         inside = valid & (row >= 0) & (row < height) & (col >= 0) & (col < width)
-        iy, ix = iy.astype(jnp.int32), ix.astype(jnp.int32)
-        cell.index.append(fix(iy, height) * width + fix(ix, width))
-        weight = wy * wx
-        cell.weight.append(weight)
-        cell.masked.append(jnp.where(inside, weight, 0))
-        keep = inside if wrap == "border" else valid
-        cell.d_x.append(jnp.where(keep, wy if b else -wy, 0))
-        cell.d_y.append(jnp.where(keep, wx if a else -wx, 0))
+        cell.weight.append(wy * wx)
+        cell.masked.append(jnp.where(inside, wy * wx, 0))
     return cell
 
 
@@ -362,24 +344,27 @@ def bilinear(rows, x, y, valid, border, shape: tuple[int, int], options: tuple[s
     return interpolate(fetch, x, y, valid, height, width, filter="bilinear", wrap=wrap, border=border)[0]
 
 
-def _combine(cell, texels, border, wrap):
-    """`interpolate`'s bilinear value from the taps' texels; and its outside weight (the border's share)."""
-    value = None
-    for weight, masked, texel in zip(cell.weight, cell.masked, texels):
-        term = weighted(masked if wrap == "border" else weight, texel)
-        value = term if value is None else value + term
-    if wrap == "border":
-        outside = jnp.where(cell.valid, sum(cell.weight) - sum(cell.masked), 1)
-        return value + weighted(outside, border.reshape((1,) * outside.ndim + border.shape)), outside
-    return jnp.where(cell.valid[..., None], value, jnp.broadcast_to(border, value.shape)), None
+def _window(rows, x, y, valid, border, shape, wrap):
+    """Each point's 2×2 window of texels T_ab from the image `extended` by the wrap, and its fractions.
 
-
-def _slope(weights, texels, border, wrap):
-    """Σ_ab (∂w_ab/∂x) · T_ab from the taps' texels; with the border wrap, the masked share is `border`'s."""
-    slope = sum(weighted(w, texel) for w, texel in zip(weights, texels))
-    if wrap == "border":
-        slope = slope - weighted(sum(weights), border.reshape((1,) * weights[0].ndim + border.shape))
-    return slope
+    One gather of (2, 2, C) windows (`gather_windows`), with no per-tap wrap
+    fix or mask: in the gradient programs XLA:CPU writes the gathered texels
+    out, shared by the value and the slopes, and one window gather does that
+    faster than four row gathers (docs/performance.md, "The image gradient").
+    For `"border"` the table is the image less the border value, extended by
+    zeros: the value adds the border back, the slopes need no correction.
+    """
+    height, width = shape
+    image = rows.reshape(height, width, rows.shape[1])
+    table = extended(image - border.reshape(1, 1, -1) if wrap == "border" else image, wrap)
+    valid = valid & jnp.isfinite(x) & jnp.isfinite(y)
+    x, _ = _reduced(x, valid, width, wrap, 1)
+    y, _ = _reduced(y, valid, height, wrap, 1)
+    col, row = jnp.floor(x), jnp.floor(y)
+    index = jnp.stack([row.astype(jnp.int32) + LOW, col.astype(jnp.int32) + LOW], axis=-1)
+    window = gather_windows(table, index)
+    texels = [window[..., a, b, :] for a in (0, 1) for b in (0, 1)]
+    return texels, x - col, y - row
 
 
 @functools.partial(bilinear.defjvp, symbolic_zeros=True)
@@ -387,16 +372,22 @@ def _bilinear_jvp(shape, options, primals, tangents):
     rows, x, y, valid, border = primals
     d_rows, d_x, d_y, _, d_border = tangents
     (height, width), (wrap, image_gradient) = shape, options
-    cell = _cell(x, y, valid, height, width, wrap)
-    texels = [take_rows(rows, index) for index in cell.index]
-    value, outside = _combine(cell, texels, border, wrap)
+    cell = _cell(x, y, valid, height, width, wrap)  # weights and masks: arithmetic, no gathers
+    (t00, t01, t10, t11), tx, ty = _window(rows, x, y, valid, border, shape, wrap)
+    value = weighted(1 - ty, weighted(1 - tx, t00) + weighted(tx, t01))
+    value = value + weighted(ty, weighted(1 - tx, t10) + weighted(tx, t11))
+    border = border.reshape((1,) * tx.ndim + border.shape)
+    if wrap == "border":
+        value = value + border
+    value = jnp.where(cell.valid[..., None], value, jnp.broadcast_to(border, value.shape))
     channels = rows.shape[1]
+    slopes = (weighted(1 - ty, t01 - t00) + weighted(ty, t11 - t10),
+              weighted(1 - tx, t10 - t00) + weighted(tx, t11 - t01))  # fmt: skip
     terms = []
-    for d, weights in ((d_x, cell.d_x), (d_y, cell.d_y)):
+    for d, slope in zip((d_x, d_y), slopes):
         if not isinstance(d, SymbolicZero):
             # Zero at invalid points, where the coordinate may be NaN and its tangent too.
-            d = jnp.where(cell.valid, d, 0)
-            terms.append(_spread(d, channels) * _slope(weights, texels, border, wrap))
+            terms.append(_spread(jnp.where(cell.valid, d, 0), channels) * slope)
     if not isinstance(d_rows, SymbolicZero):
         weights = jnp.where(cell.valid[..., None], jnp.stack(cell.weight, axis=-1), 0)
         weights = weights.reshape(weights.shape[:-1] + (2, 2))
@@ -404,11 +395,11 @@ def _bilinear_jvp(shape, options, primals, tangents):
         terms.append(window_tangent(image, cell.row, cell.col, weights, wrap=wrap,
                                     image_gradient=image_gradient))  # fmt: skip
     if not isinstance(d_border, SymbolicZero):
-        d_border = d_border.reshape((1,) * cell.valid.ndim + d_border.shape)
-        if wrap == "border":
-            terms.append(weighted(outside, d_border))
-        else:
-            terms.append(jnp.where(cell.valid[..., None], 0, jnp.broadcast_to(d_border, value.shape)))
+        d_border = jnp.broadcast_to(d_border.reshape(border.shape), value.shape)
+        # The border's share of the weight: the outside taps', all of it at invalid points.
+        outside = jnp.where(cell.valid, sum(cell.weight) - sum(cell.masked), 1)
+        inside = jnp.where(cell.valid[..., None], 0, d_border)
+        terms.append(weighted(outside, d_border) if wrap == "border" else inside)
     tangent = sum(terms[1:], terms[0]) if terms else jnp.zeros_like(value)
     return value, tangent
 
