@@ -11,6 +11,7 @@ import functools
 import itertools
 import warnings
 from collections.abc import Callable
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -20,6 +21,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import as_shaped, check_option, float_dtype
 from ._coords import uv_to_pixel
+from ._cotangent import LOW, extended, gather_windows, window_tangent
 
 # Keys' cubic convolution parameter. a = −½ is Catmull-Rom, the only Keys
 # kernel that reproduces quadratics (Keys 1981), and the kernel of
@@ -292,16 +294,133 @@ def interpolate(
     return value, jnp.clip(weight_inside, 0, 1)
 
 
-def remap_with_coverage(
+class _Cell(NamedTuple):
+    """A bilinear lookup's 2×2 window of taps: where it is and what each tap weighs (see `_cell`)."""
+
+    valid: Array  # the point's validity, non-finite coordinates included
+    row: Array  # int32 top-left tap of the reduced coordinates, before wrapping
+    col: Array
+    weight: list  # per tap ab = 00, 01, 10, 11: w_ab = wy_a · wx_b
+    masked: list  # w_ab where the tap lies inside the image (and the point is valid), else 0
+
+
+def _cell(x, y, valid, height: int, width: int, wrap: str) -> _Cell:
+    """The taps of `interpolate(filter="bilinear")` at (x, y): the same reduction, weights and masks."""
+    valid = valid & jnp.isfinite(x) & jnp.isfinite(y)
+    x, shift_x = _reduced(x, valid, width, wrap, 1)
+    y, shift_y = _reduced(y, valid, height, wrap, 1)
+    cell = _Cell(valid, jnp.floor(y).astype(jnp.int32), jnp.floor(x).astype(jnp.int32), [], [])
+    for (iy, wy), (ix, wx) in itertools.product(_bilinear_taps(y), _bilinear_taps(x)):
+        row, col = iy + shift_y, ix + shift_x
+        inside = valid & (row >= 0) & (row < height) & (col >= 0) & (col < width)
+        cell.weight.append(wy * wx)
+        cell.masked.append(jnp.where(inside, wy * wx, 0))
+    return cell
+
+
+def _spread(t, channels: int):
+    """t repeated over a minor axis of `channels`, by a concatenate (see `weighted`)."""
+    return jnp.concatenate([t[..., None]] * channels, axis=-1)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(5, 6))
+def bilinear(rows, x, y, valid, border, shape: tuple[int, int], options: tuple[str, str]):
+    """`interpolate(filter="bilinear")`'s value on the texels `rows` (`(H·W, C)`) of an image of `shape`.
+
+    The same value, with a derivative written out (docs/performance.md, "The
+    image gradient"): the slopes ∂/∂x and ∂/∂y from the four texels of the
+    point, v_x = Σ_ab (∂w_ab/∂x) · T_ab (T_ab the texel, or the border value
+    where it lies outside), so that the coordinates' cotangent is a product
+    per point; and the image's tangent in the formulation `options[1]`
+    (`_cotangent.window_tangent`), whose transpose is the image gradient.
+    `options` is `(wrap, image_gradient)`.
+    """
+    height, width = shape
+    wrap, _ = options
+
+    def fetch(iy, ix):
+        return take_rows(rows, iy * width + ix)
+
+    return interpolate(fetch, x, y, valid, height, width, filter="bilinear", wrap=wrap, border=border)[0]
+
+
+def _window(rows, x, y, valid, border, shape, wrap):
+    """Each point's 2×2 window of texels T_ab from the image `extended` by the wrap, and its fractions.
+
+    One gather of (2, 2, C) windows (`gather_windows`), with no per-tap wrap
+    fix or mask: in the gradient programs XLA:CPU writes the gathered texels
+    out, shared by the value and the slopes, and one window gather does that
+    faster than four row gathers (docs/performance.md, "The image gradient").
+    For `"border"` the table is the image less the border value, extended by
+    zeros: the value adds the border back, the slopes need no correction.
+    """
+    height, width = shape
+    image = rows.reshape(height, width, rows.shape[1])
+    table = extended(image - border.reshape(1, 1, -1) if wrap == "border" else image, wrap)
+    valid = valid & jnp.isfinite(x) & jnp.isfinite(y)
+    x, _ = _reduced(x, valid, width, wrap, 1)
+    y, _ = _reduced(y, valid, height, wrap, 1)
+    col, row = jnp.floor(x), jnp.floor(y)
+    index = jnp.stack([row.astype(jnp.int32) + LOW, col.astype(jnp.int32) + LOW], axis=-1)
+    window = gather_windows(table, index)
+    texels = [window[..., a, b, :] for a in (0, 1) for b in (0, 1)]
+    return texels, x - col, y - row
+
+
+@functools.partial(bilinear.defjvp, symbolic_zeros=True)
+def _bilinear_jvp(shape, options, primals, tangents):
+    rows, x, y, valid, border = primals
+    d_rows, d_x, d_y, _, d_border = tangents
+    (height, width), (wrap, image_gradient) = shape, options
+    cell = _cell(x, y, valid, height, width, wrap)  # weights and masks: arithmetic, no gathers
+    (t00, t01, t10, t11), tx, ty = _window(rows, x, y, valid, border, shape, wrap)
+    value = weighted(1 - ty, weighted(1 - tx, t00) + weighted(tx, t01))
+    value = value + weighted(ty, weighted(1 - tx, t10) + weighted(tx, t11))
+    border = border.reshape((1,) * tx.ndim + border.shape)
+    if wrap == "border":
+        value = value + border
+    value = jnp.where(cell.valid[..., None], value, jnp.broadcast_to(border, value.shape))
+    channels = rows.shape[1]
+    slopes = (weighted(1 - ty, t01 - t00) + weighted(ty, t11 - t10),
+              weighted(1 - tx, t10 - t00) + weighted(tx, t11 - t01))  # fmt: skip
+    terms = []
+    for d, slope in zip((d_x, d_y), slopes):
+        if not isinstance(d, SymbolicZero):
+            # Zero at invalid points, where the coordinate may be NaN and its tangent too.
+            terms.append(_spread(jnp.where(cell.valid, d, 0), channels) * slope)
+    if not isinstance(d_rows, SymbolicZero):
+        weights = jnp.where(cell.valid[..., None], jnp.stack(cell.weight, axis=-1), 0)
+        weights = weights.reshape(weights.shape[:-1] + (2, 2))
+        image = d_rows.reshape(height, width, channels)
+        terms.append(window_tangent(image, cell.row, cell.col, weights, wrap=wrap,
+                                    image_gradient=image_gradient))  # fmt: skip
+    if not isinstance(d_border, SymbolicZero):
+        d_border = jnp.broadcast_to(d_border.reshape(border.shape), value.shape)
+        # The border's share of the weight: the outside taps', all of it at invalid points.
+        outside = jnp.where(cell.valid, sum(cell.weight) - sum(cell.masked), 1)
+        inside = jnp.where(cell.valid[..., None], 0, d_border)
+        terms.append(weighted(outside, d_border) if wrap == "border" else inside)
+    tangent = sum(terms[1:], terms[0]) if terms else jnp.zeros_like(value)
+    return value, tangent
+
+
+def lookup_with_coverage(
     image: Float[Array, "H W C"],
-    source_xy: Float[Array, "*batch 2"],
+    x: Float[Array, "*batch"],
+    y: Float[Array, "*batch"],
     valid: Bool[Array, "*batch"],
     *,
     filter: str,
     wrap: str,
     border,
+    image_gradient: str = "auto",
 ) -> tuple[Float[Array, "*batch C"], Float[Array, "*batch"]]:
-    """`remap`, plus where `valid` is False the border value, plus the coverage (see `interpolate`)."""
+    """`remap` at (x, y), plus where `valid` is False the border value, plus the coverage (see `interpolate`).
+
+    With `filter="bilinear"` the value is `bilinear`'s, whose derivative is
+    written out, its image gradient in the formulation `image_gradient`
+    (`_cotangent.IMAGE_GRADIENTS`).
+    """
     height, width, channels = image.shape
     border = border_vector(border, channels, image.dtype)
 
@@ -310,12 +429,19 @@ def remap_with_coverage(
     def fetch(iy, ix):
         return take_rows(rows, iy * width + ix)
 
-    value, coverage = interpolate(
-        fetch, source_xy[..., 0], source_xy[..., 1], valid, height, width,
-        filter=filter, wrap=wrap, border=border,
-    )
+    value, coverage = interpolate(fetch, x, y, valid, height, width, filter=filter, wrap=wrap, border=border)
+    if filter == "bilinear":
+        # The same value (the gathers above are then dead code), differentiated by `_bilinear_jvp`.
+        value = bilinear(rows, x, y, valid, border, (height, width), (wrap, image_gradient))
     # A no-op on values (docs/performance.md, "The optimization barrier").
     return lax.optimization_barrier(value), coverage
+
+
+def remap_with_coverage(
+    image: Float[Array, "H W C"], source_xy: Float[Array, "*batch 2"], valid: Bool[Array, "*batch"], **options
+) -> tuple[Float[Array, "*batch C"], Float[Array, "*batch"]]:
+    """`lookup_with_coverage` at `source_xy = (x, y)`."""
+    return lookup_with_coverage(image, source_xy[..., 0], source_xy[..., 1], valid, **options)
 
 
 def remap(
