@@ -11,7 +11,7 @@ A lookup takes uv *and its footprint* (the Jacobian J = ∂uv/∂p, see
 | `NearestMipmap` (`"nearest_mipmap"`) | bilinear on the nearest level ⌈λ + ½⌉ − 1 (GL)              |
 | `Trilinear` (`"trilinear"`)        | bilinear on levels ⌊λ⌋, ⌊λ⌋ + 1, blended by λ − ⌊λ⌋ (GL)      |
 | `Anisotropic` (`"anisotropic"`)    | N trilinear probes along the major axis (GL's extension)      |
-| `EWA` (`"ewa"`)                    | Greene–Heckbert elliptical Gaussian on two levels (pbrt-v4)   |
+| `EWA` (`"ewa"`)                    | Gaussian-weighted trilinear probes along the major axis       |
 
 Each spec's fields are its options, and the only place that says which option
 belongs to which filter: `lod_bias` (every MIP filter: a shift of the level),
@@ -193,21 +193,25 @@ class Anisotropic(AbstractFilter):
 
 
 class EWA(AbstractFilter):
-    """Greene–Heckbert EWA (pbrt-v4's MIPMap::EWA): an elliptical Gaussian over the footprint on two levels.
+    """Elliptical Gaussian filtering: Gaussian-weighted trilinear probes along the footprint's major axis.
 
-    The ellipse of J's two columns, its minor axis clamped to the major /
-    max_anisotropy, on the two levels where that minor axis spans about one
-    texel, blended; bilinear under magnification.
+    The pixel filter is a Gaussian exp(−d² / 2σ²) of σ = 0.35 pixels
+    (`jaxtex._ewa.EWA_SIGMA`; d the distance to the pixel centre), whose
+    image through J is the ellipse of covariance σ² J Jᵀ: σ s₁ texels along
+    the major axis, σ s₂ along the minor (J's singular values, the minor
+    clamped to s₁ / max_anisotropy). It is filtered as Feline (McCormack et
+    al., 1999) and Mavridis & Papaioannou (2011) do: the level blurs as much
+    as the minor axis asks (matched variances), and 2K + 1 trilinear probes
+    on the major axis, Gaussian-weighted, add the rest, K from the clamped
+    axis ratio. Bilinear under magnification (s₁ ≤ 1 texel), trilinear for
+    an isotropic footprint. The formulas: `jaxtex._ewa`.
 
     **Arguments:**
     - `max_anisotropy`: static clamp of the ellipse's eccentricity, which
-      fixes its static tap bound `jaxtex.ewa_tap_count`.
-    - `lod_bias`: the ellipse is scaled by 2^lod_bias before its level and
-      the magnification blend are chosen (traced). The level comes from the
-      scaled minor axis, so the tap bound holds for every bias, negative
-      ones included: wherever the level is not clamped at 0 the minor axis
-      spans [1, 2) texels of the finer level, and an ellipse clamped at
-      level 0 is only smaller.
+      fixes the static bound of probes and taps, `jaxtex.ewa_tap_count`
+      (8 taps per probe, 17 probes at 8, 33 at 16).
+    - `lod_bias`: the footprint is scaled by 2^lod_bias before the level and
+      the probes are chosen (traced); the tap bound holds for every bias.
     """
 
     max_anisotropy: int = eqx.field(static=True, default=DEFAULT_MAX_ANISOTROPY)
