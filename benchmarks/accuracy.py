@@ -52,9 +52,10 @@ texture, pulled back through H⁻¹ and filtered over each output pixel:
 
 - **box**: its mean over the pixel's unit square — what supersampling
   converges to;
-- **Gaussian**: its mean weighted by exp(−d²/2σ²), σ = 0.35 pixels
-  (`GAUSSIAN_SIGMA`; d the distance to the pixel centre, cut at 3σ) —
-  the pixel filter `"ewa"` approximates (the Gaussian of its weights).
+- **Gaussian**: its mean weighted by exp(−d²/2σ²), σ = 1/√12 ≈ 0.289
+  pixels (`GAUSSIAN_SIGMA`, the one-pixel box's standard deviation; d the
+  distance to the pixel centre, cut at 3σ) — the pixel filter `"ewa"`
+  approximates.
 
 Both come from one dense float64 sampling (`references`): bilinear sub-
 samples at pixel offsets ((k + ½)/N − ½, k = 0..N−1) and their
@@ -136,7 +137,7 @@ LOOKUPS = [
 # how far its Gaussian's width is from the best one for each reference.
 EWA_SCALES = (0.7, 0.85, 1.2)
 # The Gaussian reference's standard deviation, in output pixels (`references`).
-GAUSSIAN_SIGMA = 0.35
+GAUSSIAN_SIGMA = 1 / math.sqrt(12)
 
 
 # ---------------------------------------------------------------- reference
@@ -507,7 +508,7 @@ def plot(results, path):
         "ewa": "tab:red",
         "ss": "tab:purple",
     }
-    gaussian = f"Gaussian reference, σ = {GAUSSIAN_SIGMA} px"
+    gaussian = f"Gaussian reference, σ = {GAUSSIAN_SIGMA:.3f} px"
     refs = (("rmse", "box-filtered reference"), ("rmse_gauss", gaussian))
     size = (7.5 * len(results), 6 * len(refs))
     fig, grid = plt.subplots(len(refs), len(results), figsize=size, squeeze=False)
@@ -674,7 +675,8 @@ def main():
         (
             "**References**: each output pixel's preimage of the level-0 bilinear reconstruction, filtered "
             "by the pixel's box (its unit square: what supersampling converges to) and by a Gaussian of "
-            f"σ = {GAUSSIAN_SIGMA} pixels (cut at 3σ: the pixel filter `\"ewa\"` approximates), both from "
+            f"σ = {GAUSSIAN_SIGMA:.3f} pixels (1/√12, the box's; cut at 3σ: the pixel filter `\"ewa\"` "
+            "approximates), both from "
             "one float64 bilinear sampling N× finer than the output (the script's `references`). "
             "**Scored**: the pixels whose sub-samples are all covered (in front of the horizon, all "
             "bilinear taps inside the texture) — the pixel's own for the box, its 3×3 pixels' for the "

@@ -22,10 +22,10 @@ stands for (the level-0 bilinear reconstruction is part of both):
   exp(−½ (κ k / K)²) normalized, M₂(K) their variance in units of k (so that
   the probes' variance is σ_w² exactly), κ = `EWA_REACH`;
 - the count: K = ⌈κ σ_w / (c √q)⌉ (c = `EWA_SPACING`; √q is the probe's
-  width, two of its standard deviations), so that the probes lie at most
-  about c √q apart (their spacing σ_w / √M₂(K) is at most 1.11 κ σ_w / K for
-  κ = 2). K grows with the clamped axis ratio r, as (κ / 2c) √(r² − 1) for
-  large footprints, and is at most `ewa_probe_bound(max_anisotropy)`.
+  width, two of its standard deviations); the probes then lie
+  σ_w / √M₂(K) ≤ 1.52 κ σ_w / K ≤ 1.52 c √q texels apart (κ = 1.2). K grows
+  with the clamped axis ratio r, as (κ / 2c) √(r² − 1) for large footprints,
+  and is at most `ewa_probe_bound(max_anisotropy)`.
 
 A zero footprint is bilinear; under magnification (s₁ ≤ 1 texel) the
 bilinear reconstruction is blurred by the pixel's Gaussian, at most σ
@@ -47,14 +47,16 @@ from ._levels import Point, trilinear_at, trilinear_levels, where_needed
 from ._numerics import safe_divide, safe_sqrt
 from ._sampling import weighted
 
-# The pixel filter's standard deviation, in pixels: exp(−d² / 2σ²). A box of
-# one pixel has σ = 1/√12 ≈ 0.29; 0.35 keeps EWA within a few dB of the box
-# (benchmarks/accuracy.md) and blurs less than pbrt's α = 2 (σ = ½).
-EWA_SIGMA = 0.35
-# The probes span ±κ σ_w along the major axis (the Gaussian's weight there: exp(−κ²/2)).
-EWA_REACH = 2.0
-# The probes' spacing, at most this many probe widths.
-EWA_SPACING = 1.0
+# The pixel filter's standard deviation, in pixels: that of the one-pixel
+# box, 1/√12, so that EWA has the box's second moments (pbrt's α = 2 is
+# σ = ½, which blurs: 10 dB further from the box on benchmarks/accuracy.md's
+# checkerboard).
+EWA_SIGMA = 1 / math.sqrt(12)
+# The probes span ±κ σ_w along the major axis (the Gaussian's weight there:
+# exp(−κ²/2) = 0.49); their variance is σ_w² whatever κ (`_layout`).
+EWA_REACH = 1.2
+# The probes' spacing, at most about this many probe widths.
+EWA_SPACING = 1.2
 # ⌈x⌉ of an x within this many ulps of an integer is that integer, as in `probe_count`.
 COUNT_ULPS = 16
 TEXEL_TAPS_PER_PROBE = 8  # a trilinear lookup: bilinear on two levels
@@ -119,10 +121,10 @@ def ewa(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, lod_bias):
     scale = jnp.exp2(lod_bias)
     footprint = tuple(entry * scale for entry in footprint)
     s1, s2, (ax, ay) = major_axis(footprint, "singular")
-    # Past 2^num_levels · max_anisotropy texels even the clamped minor axis
-    # outgrows the texture (λ is the last level): capping s₁ there keeps s²
-    # finite where float32 entries overflow it at grazing angles.
-    s1 = jnp.minimum(s1, 2.0**mipmap.num_levels * max_anisotropy)
+    # s₁ capped at the fourth root of the largest float keeps s₁², q and their
+    # products finite (float32 at grazing angles: past 1.8e9 texels per pixel,
+    # far beyond any pyramid's last level).
+    s1 = jnp.minimum(s1, jnp.finfo(s1.dtype).max ** 0.25)
     s2 = jnp.clip(s2, s1 / max_anisotropy, s1)  # clamp the eccentricity
     lam, count, sigma_w = probe_count(s1, s2, bound)
     levels = trilinear_levels(mipmap, jnp.minimum(lam, mipmap.num_levels - 1))

@@ -195,21 +195,22 @@ class Anisotropic(AbstractFilter):
 class EWA(AbstractFilter):
     """Elliptical Gaussian filtering: Gaussian-weighted trilinear probes along the footprint's major axis.
 
-    The pixel filter is a Gaussian exp(−d² / 2σ²) of σ = 0.35 pixels
-    (`jaxtex._ewa.EWA_SIGMA`; d the distance to the pixel centre), whose
+    The pixel filter is a Gaussian exp(−d² / 2σ²) of σ = 1/√12 pixels, the
+    one-pixel box's (d the distance to the pixel centre), whose
     image through J is the ellipse of covariance σ² J Jᵀ: σ s₁ texels along
     the major axis, σ s₂ along the minor (J's singular values, the minor
     clamped to s₁ / max_anisotropy). It is filtered as Feline (McCormack et
     al., 1999) and Mavridis & Papaioannou (2011) do: the level blurs as much
     as the minor axis asks (matched variances), and 2K + 1 trilinear probes
     on the major axis, Gaussian-weighted, add the rest, K from the clamped
-    axis ratio. Bilinear under magnification (s₁ ≤ 1 texel), trilinear for
-    an isotropic footprint. The formulas: `jaxtex._ewa`.
+    axis ratio. Bilinear at a zero footprint, the bilinear reconstruction
+    blurred by the Gaussian under magnification, trilinear for an isotropic
+    footprint. The formulas: `jaxtex._ewa`.
 
     **Arguments:**
     - `max_anisotropy`: static clamp of the ellipse's eccentricity, which
       fixes the static bound of probes and taps, `jaxtex.ewa_tap_count`
-      (8 taps per probe, 17 probes at 8, 33 at 16).
+      (8 taps per probe: 9 probes at 8, 17 at 16).
     - `lod_bias`: the footprint is scaled by 2^lod_bias before the level and
       the probes are chosen (traced); the tap bound holds for every bias.
     """

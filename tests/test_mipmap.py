@@ -250,18 +250,17 @@ def test_the_buffer_layout_and_its_aprons(mipmap):
 
 
 def test_user_pyramid_is_honoured_by_every_mip_filter():
-    # λ = k + 0.3 (minor axis = major axis = 2^(k+0.3) texels): trilinear and
-    # EWA blend levels k and k+1 by 0.3, nearest_mipmap picks round(λ) = k,
-    # anisotropic (one probe: isotropic) blends like trilinear.
+    # λ = k + 0.3 (minor axis = major axis = 2^(k+0.3) texels): trilinear
+    # blends levels k and k+1 by 0.3, nearest_mipmap picks round(λ) = k,
+    # anisotropic (one probe: isotropic) blends like trilinear, EWA (one
+    # probe) blends the levels whose blur is its Gaussian's (`ewa_level_of`).
     lams = np.array([0.3, 1.3, 2.3, 3.3, 0.7, 1.7, 2.7, 4.0])
     J = np.stack([uv_jacobian_of(2.0**lam * np.eye(2)) for lam in lams])
-    # EWA hands over to bilinear below a 2-texel major axis; 2^0.3 is below.
     for filter in MIP:
         got = lookup(filter, np.full((P, 2), 0.5), J, mipmap=USER_MIPMAP)[:, 0]
         expected = np.floor(lams + 0.5) + 1 if filter == "nearest_mipmap" else np.minimum(lams, 4) + 1
         if filter == "ewa":
-            blend = np.clip(lams, 0, 1)  # log2 of the major axis
-            expected = 1 + blend * (expected - 1)
+            expected = np.array([min(ewa_level_of(2.0**lam)[0], 4) + 1 for lam in lams])
         np.testing.assert_allclose(got, expected, rtol=1e-12, err_msg=filter)
 
 
@@ -296,7 +295,7 @@ def magnifying_footprints():
     return np.stack([uv_jacobian_of(m) for m in MAGNIFYING + random])
 
 
-@pytest.mark.parametrize("variant", MIP_VARIANTS)
+@pytest.mark.parametrize("variant", MIP_VARIANTS[:-1])
 def test_magnification_is_bilinear(variant):
     filter, axes = variant
     uv = np.concatenate([UV[:6], [[0.01, 0.99], [1.3, -0.2]]])  # and near / past the edges
@@ -304,6 +303,20 @@ def test_magnification_is_bilinear(variant):
     for measure in ("gl", "singular", "pbrt") if filter in ("trilinear", "nearest_mipmap") else ("gl",):
         got = lookup(filter, uv, magnifying_footprints(), axes=axes, measure=measure)
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5)
+
+
+def test_ewa_under_magnification_is_bilinear_blurred_by_its_gaussian():
+    # EWA's Gaussian pixel filter still blurs a magnified texture, by at most
+    # σ = 1/√12 texels (levels 0 and 1, up to three probes): bilinear at a
+    # zero footprint, and within the blur of it below one texel per pixel.
+    uv = np.concatenate([UV[:6], [[0.01, 0.99], [1.3, -0.2]]])
+    J = magnifying_footprints()
+    got = lookup("ewa", uv, J)
+    bilinear = bilinear_on_level(0, uv)
+    np.testing.assert_allclose(got[0], bilinear[0], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(got[1:3], bilinear[1:3], rtol=0, atol=1e-5)  # 1e-3 and 1e-9 texels
+    np.testing.assert_allclose(got, reference_ewa_batch(uv, J), rtol=0, atol=1e-12)
+    assert np.abs(got - bilinear).max() < 0.1 * np.ptp(np.asarray(TEXTURE))
 
 
 def test_trilinear_at_an_integer_level_is_bilinear_on_that_level():
@@ -451,89 +464,63 @@ def test_gl_axes_are_not_rotation_invariant_but_singular_axes_are():
 # --- EWA -----------------------------------------------------------------------
 
 
-def _wrap_index(i, n, wrap):
-    if wrap == "repeat":
-        return np.mod(i, n)
-    if wrap == "mirror":
-        j = np.mod(i, 2 * n)
-        return np.where(j >= n, 2 * n - 1 - j, j)
-    return np.clip(i, 0, n - 1)
+# EWA's definition (jaxtex._ewa's docstring), stated here independently: a
+# Gaussian pixel filter of σ pixels, Gaussian weights cut at ±κ σ_w, probes
+# about c probe widths apart.
+EWA_SIGMA, EWA_REACH, EWA_SPACING = 1 / math.sqrt(12), 1.2, 1.2
 
 
-def reference_ewa_level(level, uv, d0, d1, wrap, border):
-    """Greene–Heckbert's Gaussian on one level, summed over *every* texel near the ellipse.
+def ewa_level_of(s2):
+    """λ = l + t whose trilinear blur past level 0's bilinear, ((1 − t) 4^l + t 4^(l+1) − 1)/4, is σ² s₂²."""
+    q = 1 + 4 * EWA_SIGMA**2 * s2**2
+    level = math.floor(math.log(q, 4) + 1e-12)
+    return level + (q / 4**level - 1) / 3, q
 
-    pbrt-v4's MIPMap::EWA from its definition: the quadratic form of the two
-    axes plus the unit reconstruction filter, w = exp(−2 r²) − exp(−2) on
-    r² < 1, no bound on the taps.
+
+def reference_ewa(mipmap, uv, J_uv, wrap, border):
+    """EWA in numpy: the probes (uv, weight) of one point, and their trilinear lookups' weighted sum.
+
+    The axes by numpy's SVD; the minor axis clamped to major / max_anisotropy;
+    the level from the minor axis; 2K + 1 probes along the major axis at
+    k σ_w / √M₂, with weights exp(−½ (κ k / K)²), K = ⌈κ σ_w / (c √q)⌉ with
+    no bound (a probe past the static bound would show as a difference).
     """
-    h, w = level.shape[:2]
-    scale = np.array([w, h], float)
-    s0, t0 = uv * scale - 0.5
-    e0, e1 = d0 * scale, d1 * scale
-    A = e0[1] ** 2 + e1[1] ** 2 + 1
-    B = -2 * (e0[0] * e0[1] + e1[0] * e1[1])
-    C = e0[0] ** 2 + e1[0] ** 2 + 1
-    F = A * C - B * B / 4
-    reach = math.ceil(math.sqrt(A + C)) + 2
-    S, T = np.meshgrid(np.arange(-reach, reach + 1) + round(s0), np.arange(-reach, reach + 1) + round(t0))
-    ds, dt = S - s0, T - t0
-    r2 = (A * ds * ds + B * ds * dt + C * dt * dt) / F
-    weight = np.where(r2 < 1, np.exp(-2 * r2) - np.exp(-2), 0.0)
-    texels = level[_wrap_index(T, h, wrap), _wrap_index(S, w, wrap)]
-    if wrap == "border":
-        outside = (S < 0) | (w <= S) | (T < 0) | (h <= T)
-        texels = np.where(outside[..., None], border, texels)
-    return np.einsum("ij,ijc->c", weight, texels) / weight.sum()
-
-
-def reference_ewa(mipmap, uv, J_uv, wrap, border, bil):
-    """pbrt-v4's MIPMap::Filter for EWA in numpy: clamp the eccentricity, pick λ, blend two levels.
-
-    The minor axis (the shorter column, in texels) is grown to major /
-    max_anisotropy (along the major's perpendicular if it is zero), λ =
-    log2(minor) clamped, and below a 2-texel major axis the result hands over
-    to the bilinear value `bil` (jaxtex's addition).
-    """
-    levels = [np.asarray(mipmap.level(k)) for k in range(mipmap.num_levels)]
     size = np.array([WIDTH, HEIGHT], float)
-    uv, J_uv = np.asarray(uv, float), np.asarray(J_uv, float)
-    major, minor = J_uv[:, 0], J_uv[:, 1]
-    if np.linalg.norm(major * size) < np.linalg.norm(minor * size):
-        major, minor = minor, major
-    major_len, minor_len = np.linalg.norm(major * size), np.linalg.norm(minor * size)
-    if minor_len * MAX_ANISOTROPY < major_len:
-        if minor_len > 0:
-            unit = minor / minor_len
-        else:
-            unit = np.array([-major[1] * size[1], major[0] * size[0]]) / major_len / size
-        minor_len = major_len / MAX_ANISOTROPY
-        minor = unit * minor_len
-    lam = float(np.clip(math.log2(minor_len), 0, len(levels) - 1)) if minor_len > 0 else 0.0
+    J_texel = np.asarray(J_uv, float) * size[:, None]
+    left, (s1, s2), _ = np.linalg.svd(J_texel)
+    s2 = max(s2, s1 / MAX_ANISOTROPY)
+    lam, q = ewa_level_of(s2)
+    lam = min(lam, mipmap.num_levels - 1)
+    sigma_w = EWA_SIGMA * math.sqrt(max(s1 * s1 - s2 * s2, 0.0))
+    count = math.ceil(EWA_REACH * sigma_w / (EWA_SPACING * math.sqrt(q)) - 1e-9)
+    assert count <= 16  # probes padded to 33 (zero weights): one shape for the oracle's jitted lookups
+    k = np.arange(-16, 17)
+    w = np.where(np.abs(k) <= count, np.exp(-0.5 * (EWA_REACH * k / max(count, 1)) ** 2), 0.0)
+    w = w / w.sum()
+    spread = math.sqrt((w * k * k).sum()) if count else 1.0
+    offsets = np.outer(k * sigma_w / spread, left[:, 0] / size)  # along the major axis, in uv
     lower = math.floor(lam)
-    upper = min(lower + 1, len(levels) - 1)
-    a = reference_ewa_level(levels[lower], uv, major, minor, wrap, border)
-    b = reference_ewa_level(levels[upper], uv, major, minor, wrap, border)
-    ewa = a + (lam - lower) * (b - a)
-    blend = float(np.clip(math.log2(major_len), 0, 1)) if major_len > 0 else 0.0
-    return bil + blend * (ewa - bil)
+    upper, t = min(lower + 1, mipmap.num_levels - 1), lam - lower
+    probes = np.asarray(uv, float) + offsets
+    a = bilinear_on_level(lower, probes, mipmap=mipmap, wrap=wrap, border=border)
+    b = bilinear_on_level(upper, probes, mipmap=mipmap, wrap=wrap, border=border)
+    return np.einsum("k,kc->c", w, a + t * (b - a))
 
 
-def reference_ewa_batch(uv, J, wrap="clamp", border=0.0):
-    bil = bilinear_on_level(0, uv, wrap=wrap, border=border)
-    return np.stack([reference_ewa(MIPMAP, uv[i], J[i], wrap, border, bil[i]) for i in range(len(uv))])
+def reference_ewa_batch(uv, J, wrap="clamp", border=0.0, mipmap=MIPMAP):
+    return np.stack([reference_ewa(mipmap, uv[i], J[i], wrap, border) for i in range(len(uv))])
 
 
 # (major, minor) in texels of level 0
 EWA_FOOTPRINTS = [
-    (7.6, 1.9),  # at the eccentricity limit 4, λ just below 1: the widest ellipse the tap bound allows
+    (7.6, 1.9),  # at the eccentricity limit 4: the most probes the static bound allows
     (7.9, 0.3),  # clamped: the minor axis grows to 7.9/4
     (3.0, 2.5),
     (40.0, 12.0),  # levels 3 (1×2) and 4 (1×1)
-    (200.0, 100.0),  # λ clamped at the 1×1 level
-    (2.5, 0.0),  # rank 1: the minor axis is the major's perpendicular
-    (1.5, 0.7),  # magnification hand-over: half bilinear
-    (5.0, 5.0),
+    (200.0, 100.0),  # λ clamped at the 1×1 level, the probes spread past the texture
+    (2.5, 0.0),  # rank 1: the minor axis is clamped to 2.5/4
+    (1.5, 0.7),  # about 1:1: levels 0 and 1, three probes
+    (5.0, 5.0),  # isotropic: one trilinear probe
 ]
 
 
@@ -544,9 +531,9 @@ def ewa_cases(degrees, screen=False):
 
 
 @pytest.mark.parametrize("degrees", [0.0, 20.0, 45.0, 70.0, 90.0, 135.0, 161.0])
-def test_ewa_matches_a_brute_force_reference(degrees):
-    # Checks the static tap bound and the scan-line/chord placement: the
-    # reference sums over all texels, jaxtex over at most ewa_tap_count(4).
+def test_ewa_matches_its_reference(degrees):
+    # Checks the axes, the level, the probes' count, place and weights, and
+    # the static bound: the reference has none.
     uv = np.concatenate([UV[:6], [[0.02, 0.97], [0.9, 0.1]]])
     for screen in (False, True):
         J = ewa_cases(degrees, screen)
@@ -561,15 +548,9 @@ def test_ewa_wraps_match_the_reference(wrap):
                    [1.02, 0.5]])  # fmt: skip
     J = ewa_cases(33.0)
     got = lookup("ewa", uv, J, wrap=wrap, border=0.25)
-    expected = reference_ewa_batch(uv, J, wrap, 0.25)
-    fits = np.arange(P) != 4
-    np.testing.assert_allclose(got[fits], expected[fits], rtol=0, atol=1e-12)
-    # Footprint 4 is larger than the texture: λ is clamped at the 1×1 level,
-    # where the ellipse outgrows the static tap bound and is cut. With
-    # clamp/repeat/mirror every tap there is the one texel, so nothing
-    # changes; with a border the cut shifts weight from border to texel.
-    limit = 2e-3 if wrap == "border" else 1e-12
-    np.testing.assert_allclose(got[4], expected[4], rtol=0, atol=limit)
+    # Footprint 4 is larger than the texture: its probes reach past the
+    # edges, where each wrap (and the border) decides what they read.
+    np.testing.assert_allclose(got, reference_ewa_batch(uv, J, wrap, 0.25), rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("wrap", ["repeat", "mirror"])
@@ -646,8 +627,8 @@ def test_ewa_of_a_ramp_is_the_ramp_at_the_centre():
 def test_ewa_tap_count_is_static_and_linear_in_the_anisotropy():
     counts = {n: jaxtex.ewa_tap_count(n) for n in (1, 2, 4, 8, 16, 32)}
     assert all(isinstance(c, int) and c > 0 for c in counts.values())
-    # Scan lines along the major axis over chords of the minor: the count
-    # grows like the ellipse's area, linearly, not like its bounding box.
+    # Probes along the major axis: the count grows with the axis ratio,
+    # linearly, not like the ellipse's bounding box.
     for n in (4, 8, 16):
         assert 1.6 < counts[2 * n] / counts[n] < 2.2
     assert counts[16] < 700
@@ -689,7 +670,7 @@ SMOOTH = np.stack([uv_jacobian_of(m) for m in [
     rotation(-50) @ np.diag([9.0, 1.1]),  # ratio > 4: clamped probe count and EWA minor
     np.diag([1.5, 0.37]),
     np.array([[2.7, 0.6], [-0.9, 3.3]]),
-    rotation(70) @ np.diag([6.5, 3.1]),
+    rotation(70) @ np.diag([6.5, 2.8]),
     np.array([[0.3, 4.6], [1.7, -0.2]]),
     np.array([[1.25, 0.2], [0.1, 0.9]]),
 ]])  # fmt: skip
@@ -714,9 +695,14 @@ def test_smooth_footprints_are_smooth():
         assert np.all(np.abs(ratio - np.round(ratio)) > 0.05)
         count = np.minimum(np.ceil(ratio), MAX_ANISOTROPY)
         assert away_from_kinks(np.log2(axes[:, 0] / count), integers)
-    # EWA: λ = log2 of the clamped minor axis; the hand-over at log2(major) ∈ [0, 1].
-    assert away_from_kinks(np.log2(np.maximum(columns[:, 1], columns[:, 0] / MAX_ANISOTROPY)), integers)
-    assert np.all(np.abs(np.log2(columns[:, 0])[:, None] - [0, 1]) > 0.05)
+    # EWA: the level's ⌊log₄ q⌋ and the probe count K = ⌈κ σ_w / (c √q)⌉ of
+    # the clamped singular axes, and the clamp itself.
+    s1, s2 = sigma[:, 0], np.maximum(sigma[:, 1], sigma[:, 0] / MAX_ANISOTROPY)
+    assert np.all(np.abs(sigma[:, 0] / sigma[:, 1] - MAX_ANISOTROPY) > 0.05)
+    q = 1 + 4 * EWA_SIGMA**2 * s2**2
+    assert away_from_kinks(np.log(q) / np.log(4), integers[1:])  # q ≥ 1: l = 0 from q = 1 on
+    count = EWA_REACH * EWA_SIGMA * np.sqrt(s1**2 - s2**2) / (EWA_SPACING * np.sqrt(q))
+    assert np.all(np.abs(count - np.round(count)) > 0.05)
 
 
 @pytest.mark.parametrize("variant", MIP_VARIANTS)
@@ -1302,9 +1288,9 @@ def test_anisotropic_lod_bias_shifts_the_probes_level():
 
 @pytest.mark.parametrize("bias", [-2.0, -0.5, 1.0])
 def test_ewa_lod_bias_scales_the_ellipse_within_the_tap_bound(bias):
-    # EWA with lod_bias b on J is EWA on 2^b J: the brute-force reference sums
-    # over every texel, so a tap past the static bound (ewa_tap_count) would
-    # show as a difference, for negative biases too.
+    # EWA with lod_bias b on J is EWA on 2^b J: the reference has no probe
+    # bound, so a probe past the static bound (ewa_tap_count) would show as
+    # a difference, for negative biases too.
     uv = np.concatenate([UV[:6], [[0.02, 0.97], [0.9, 0.1]]])
     J = ewa_cases(30.0)
     got = lookup("ewa", uv, J, lod_bias=bias)
