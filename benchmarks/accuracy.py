@@ -406,17 +406,18 @@ def ewa_facts(rows):
     out = []
     best = {key: min(plain, key=lambda r: r[key]) for key in ("rmse", "rmse_gauss")}
     others = [r for r in plain if r["options"]["filter"] != "ewa"]
-    runner_up = min(others, key=lambda r: r["rmse_gauss"])
-    gauss_db = psnr(ewa8["rmse_gauss"]) - psnr(runner_up["rmse_gauss"])
-    box_db = ewa8["psnr"] - best["rmse"]["psnr"]
+    runner_up = {key: min(others, key=lambda r: r[key]) for key in ("rmse", "rmse_gauss")}
+    gauss_db = psnr(ewa8["rmse_gauss"]) - psnr(runner_up["rmse_gauss"]["rmse_gauss"])
+    box_db = ewa8["psnr"] - runner_up["rmse"]["psnr"]
     out.append(
         f"- Target EWA ×8 the most accurate filter without supersampling against the Gaussian reference: "
         f"**{psnr(ewa8['rmse_gauss']):.2f} dB**, {gauss_db:+.2f} dB against the best other one, "
-        f"{runner_up['label']} ({'meets it' if gauss_db > 0 else 'misses it'})."
+        f"{runner_up['rmse_gauss']['label']} ({'meets it' if gauss_db > 0 else 'misses it'})."
     )
     out.append(
-        f"- Target EWA ×8 within 3 dB of the best filter without supersampling against the box reference, "
-        f"{best['rmse']['label']} ({best['rmse']['psnr']:.2f} dB): **{ewa8['psnr']:.2f} dB**, "
+        f"- Target EWA ×8 within 3 dB of the best other filter without supersampling against the box "
+        f"reference, {runner_up['rmse']['label']} ({runner_up['rmse']['psnr']:.2f} dB): "
+        f"**{ewa8['psnr']:.2f} dB**, "
         f"{box_db:+.2f} dB ({'meets it' if box_db >= -3 else 'misses it'})."
     )
     for a in (8, 16):
