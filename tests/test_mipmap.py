@@ -771,9 +771,7 @@ def test_grazing_angles_and_extreme_anisotropy_are_finite(variant):
 # --- run several ways ----------------------------------------------------------
 
 
-# EWA is left out: op by op, its scan-line loop costs ~7 s of compiling
-# primitives here (≈5 s under JAX's plain eager dispatch too).
-@pytest.mark.parametrize("variant", MIP_VARIANTS[:-1])
+@pytest.mark.parametrize("variant", MIP_VARIANTS)
 def test_sample_mipmap_eager_matches_jit(variant):
     filter, axes = variant
     f = sample_with(filter, axes=axes)
