@@ -9,6 +9,7 @@ import functools
 
 import jax.numpy as jnp
 
+from ._buckets import by_cost
 from ._footprint import column_norms_of_entries, log2_clamped, singular_values_of_entries
 from ._levels import Point, trilinear_at, trilinear_levels, where_needed
 from ._numerics import safe_divide, safe_sqrt
@@ -75,11 +76,12 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     The probes are spread evenly over the major axis (its full length, one
     pixel's footprint), each weighted 1/N. The static loop runs up to
     `max_anisotropy` probes, masks those past N, and skips probe k at run
-    time when no point of the batch has N > k. All probes share their two
-    levels. Under magnification (P_max ≤ 1 texel) this is one probe at
-    level max(0, lod_bias): bilinear without a bias. `lod_bias` shifts the
-    level as GL's bias does (EXT_texture_filter_anisotropic applies it to
-    λ); it leaves N alone.
+    time when no point of a chunk has N > k, the points run in chunks of
+    like N (`_buckets.by_cost`). All probes share their two levels. Under
+    magnification (P_max ≤ 1 texel) this is one probe at level
+    max(0, lod_bias): bilinear without a bias. `lod_bias` shifts the level
+    as GL's bias does (EXT_texture_filter_anisotropic applies it to λ); it
+    leaves N alone.
     """
     p_max, p_min, (ax, ay) = major_axis(footprint, axes)
     if max_anisotropy == 1:
@@ -89,9 +91,17 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
         return trilinear_at(levels, Point.wrapped(u, v, wrap), wrap, border)
     count = probe_count(p_max, p_min, max_anisotropy)
     lam = log2_clamped(safe_divide(p_max, count), lod_bias, mipmap.num_levels)
-    levels = trilinear_levels(mipmap, lam)
     height, width = mipmap.shapes[0]
     ax, ay = ax / width, ay / height  # in uv units
+    probes = functools.partial(_probes, wrap=wrap, max_anisotropy=max_anisotropy)
+    operands = jnp.broadcast_arrays(u, v, ax, ay, count, lam)
+    return by_cost(probes, operands[4].astype(jnp.int32), operands, (mipmap, border))
+
+
+def _probes(shared, u, v, ax, ay, count, lam, *, wrap, max_anisotropy):
+    """The mean of `count` trilinear probes at level `lam` along the major axis (ax, ay) in uv units."""
+    mipmap, border = shared
+    levels = trilinear_levels(mipmap, lam)
 
     def probe(k):
         active = k < count
