@@ -19,6 +19,12 @@ first scene, bilinear, trilinear and anisotropic, 2 rounds (a smoke run).
 (`common.export_revision`): a before/after comparison is only worth its
 ratio when both sides are timed in one process.
 
+A last table times a grazing case where pixels' footprints differ most:
+the checkerboard plane of scene (a) to the horizon in a small 96×192
+output (one block of pixels; footprints from under 1 to about 25×600
+texels), anisotropic ×16 against bilinear with 8×8 supersampling, whose
+ratio issue 19 bounds by ½ (`GRAZING_ROWS`).
+
 `--one-core` runs XLA single-threaded on one pinned core (set before jax
 is imported): on this shared 2-core machine the two-thread ratios moved by
 ±25 % between runs even for identical code, the one-core ones by a few %.
@@ -54,6 +60,15 @@ ROWS = [
     ("ewa ×8", {"filter": "ewa", "max_anisotropy": 8}),
     ("bilinear ss 2×2", {"filter": "bilinear", "supersample": 2}),
     ("trilinear ss 2×2", {"filter": "trilinear", "supersample": 2}),
+]
+
+# The grazing case: scene (a)'s plane in a small output.
+GRAZING_SHAPE = (96, 192)
+GRAZING_ROWS = [
+    ("bilinear", {"filter": "bilinear"}),
+    ("bilinear ss 8×8", {"filter": "bilinear", "supersample": 8}),
+    ("anisotropic ×8", {"filter": "anisotropic", "max_anisotropy": 8}),
+    ("anisotropic ×16", {"filter": "anisotropic", "max_anisotropy": 16}),
 ]
 
 
@@ -147,7 +162,30 @@ def main():
             for _, label, pyramid in (key for key in times if key[0] == "now"):
                 old, new = times[args.against, label, pyramid].cpu, times["now", label, pyramid].cpu
                 print(f"| {label} | {pyramid} | {old * 1e3:.2f} | {new * 1e3:.2f} | {new / old:.2f} |")
+    _grazing(versions, args.repeats)
     print("\nload at end " + ", ".join(f"{x:.1f}" for x in os.getloadavg()))
+
+
+def _grazing(versions, repeats):
+    """The grazing table: scene (a)'s plane to the horizon in a 96×192 output, × bilinear ss 8×8."""
+    scene = {"out_shape": GRAZING_SHAPE, "wrap": "repeat"}
+    texture = jnp.asarray(common.checkerboard(), jnp.float32)
+    H = jnp.asarray(common.ground_plane_homography(GRAZING_SHAPE), jnp.float32)
+    cases = {}
+    for version, module in versions.items():
+        for key, case in _cases(module, scene, GRAZING_ROWS, texture, H, False).items():
+            cases[(version,) + key] = case
+    times = common.time_calls({key: common.ready(f, *a) for key, (f, a) in cases.items()}, repeats)
+    print(f"\n### (c) grazing: scene (a)'s plane in a {GRAZING_SHAPE[0]}×{GRAZING_SHAPE[1]} output\n")
+    labels = [f"{v}, CPU ms" for v in versions] + [f"{v}, × ss 8×8" for v in versions]
+    print("| filter | pyramid | " + " | ".join(labels) + " |")
+    print("| --- | --- |" + " ---: |" * len(labels))
+    for _, label, pyramid in (key for key in times if key[0] == "now"):
+        cells = [f"{times[v, label, pyramid].cpu * 1e3:.2f}" for v in versions]
+        # Each version against its own supersampling, timed in the same rounds.
+        ss = {v: times[v, "bilinear ss 8×8", "built"].cpu for v in versions}
+        cells += [f"**{times[v, label, pyramid].cpu / ss[v]:.2f}**" for v in versions]
+        print(f"| {label} | {pyramid} | " + " | ".join(cells) + " |", flush=True)
 
 
 if __name__ == "__main__":

@@ -9,9 +9,9 @@ import functools
 
 import jax.numpy as jnp
 
-from ._buckets import by_cost
+from ._buckets import by_cost, sum_while_needed
 from ._footprint import column_norms_of_entries, log2_clamped, singular_values_of_entries
-from ._levels import Point, trilinear_at, trilinear_levels, where_needed
+from ._levels import Point, trilinear_at, trilinear_levels
 from ._numerics import safe_divide, safe_sqrt
 
 ANISOTROPIC_AXES = ("columns", "singular")
@@ -110,8 +110,5 @@ def _probes(shared, u, v, ax, ay, count, lam, *, wrap, max_anisotropy):
         return jnp.where(active[..., None], trilinear_at(levels, point, wrap, border), 0.0)
 
     zero = jnp.zeros(u.shape + (mipmap.channels,), mipmap.buffer.dtype)
-    total = zero
     # Probe 0 too runs in a `lax.cond` (docs/performance.md, "Work in lax.cond").
-    for k in range(max_anisotropy):
-        total = total + where_needed(k < count, functools.partial(probe, k), zero)
-    return total / count[..., None]
+    return sum_while_needed(probe, count, max_anisotropy, zero) / count[..., None]
