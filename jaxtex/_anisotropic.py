@@ -76,10 +76,11 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     The probes are spread evenly over the major axis (its full length, one
     pixel's footprint), each weighted 1/N. The static loop runs up to
     `max_anisotropy` probes, masks those past N, and skips probe k at run
-    time when no point of a chunk has N > k, the points run in chunks of
-    like N (`_buckets.by_cost`). All probes share their two levels. Under
-    magnification (P_max ≤ 1 texel) this is one probe at level
-    max(0, lod_bias): bilinear without a bias. `lod_bias` shifts the level
+    time when no point of a chunk has N > k; with one channel the points
+    run in chunks of like N (`_buckets.by_cost`), with several in one
+    batch. All probes share their two levels. Under magnification
+    (P_max ≤ 1 texel) this is one probe at level max(0, lod_bias):
+    bilinear without a bias. `lod_bias` shifts the level
     as GL's bias does (EXT_texture_filter_anisotropic applies it to λ); it
     leaves N alone.
     """
@@ -95,6 +96,10 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     ax, ay = ax / width, ay / height  # in uv units
     probes = functools.partial(_probes, wrap=wrap, max_anisotropy=max_anisotropy)
     operands = jnp.broadcast_arrays(u, v, ax, ay, count, lam)
+    if mipmap.channels > 1:
+        # Probes past a point's N cost little with several channels: one batch
+        # (docs/performance.md, "Work classes").
+        return probes((mipmap, border), *operands)
     return by_cost(probes, operands[4].astype(jnp.int32), operands, (mipmap, border))
 
 

@@ -105,7 +105,8 @@ def test_a_small_batch_runs_whole_and_a_chunk_must_hold_whole_groups():
 
 # --- the anisotropic filter in chunks -------------------------------------------
 
-MIPMAP = jaxtex.build_mipmap(jnp.asarray(_rng.uniform(size=(16, 24, 2))))
+# One channel: the filter runs in chunks only there (docs/performance.md, "Work classes").
+MIPMAP = jaxtex.build_mipmap(jnp.asarray(_rng.uniform(size=(16, 24, 1))))
 # 203 points with footprints of 0.3 to 12 texels and axis ratios 1 to 6, so
 # that max_anisotropy 3 gives every probe count 1 … 3.
 N_POINTS = 203
@@ -124,7 +125,7 @@ def anisotropic(mipmap, uv, J, *, chunk_size):
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(_buckets, "CHUNK_SIZE", chunk_size)
         patch.setattr(_buckets, "GROUP_SIZE", 4)
-        border = jnp.zeros((2,), uv.dtype)
+        border = jnp.zeros((1,), uv.dtype)
         return SPEC.lookup(mipmap, uv[..., 0], uv[..., 1], entries(J), wrap="repeat", border=border)
 
 
