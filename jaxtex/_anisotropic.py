@@ -5,11 +5,9 @@ The footprint comes as its four `entries` in texels of level 0
 (docs/performance.md, "Unstacked footprints").
 """
 
-import functools
-
 import jax.numpy as jnp
 
-from ._buckets import by_cost, sum_while_needed
+from ._buckets import sum_while_needed
 from ._footprint import column_norms_of_entries, log2_clamped, singular_values_of_entries
 from ._levels import Point, trilinear_at, trilinear_levels
 from ._numerics import safe_divide, safe_sqrt
@@ -76,13 +74,12 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     The probes are spread evenly over the major axis (its full length, one
     pixel's footprint), each weighted 1/N. The static loop runs up to
     `max_anisotropy` probes, masks those past N, and skips probe k at run
-    time when no point of a chunk has N > k; with one channel the points
-    run in chunks of like N (`_buckets.by_cost`), with several in one
-    batch. All probes share their two levels. Under magnification
-    (P_max ≤ 1 texel) this is one probe at level max(0, lod_bias):
-    bilinear without a bias. `lod_bias` shifts the level
-    as GL's bias does (EXT_texture_filter_anisotropic applies it to λ); it
-    leaves N alone.
+    time when no point of the batch has N > k, each probe nested in the
+    previous one's cond (`_buckets.sum_while_needed`). All probes share
+    their two levels. Under magnification (P_max ≤ 1 texel) this is one
+    probe at level max(0, lod_bias): bilinear without a bias. `lod_bias`
+    shifts the level as GL's bias does (EXT_texture_filter_anisotropic
+    applies it to λ); it leaves N alone.
     """
     p_max, p_min, (ax, ay) = major_axis(footprint, axes)
     if max_anisotropy == 1:
@@ -94,17 +91,19 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     lam = log2_clamped(safe_divide(p_max, count), lod_bias, mipmap.num_levels)
     height, width = mipmap.shapes[0]
     ax, ay = ax / width, ay / height  # in uv units
-    probes = functools.partial(_probes, wrap=wrap, max_anisotropy=max_anisotropy)
-    operands = jnp.broadcast_arrays(u, v, ax, ay, count, lam)
-    if mipmap.channels > 1:
-        # Probes past a point's N cost little with several channels: one batch
-        # (docs/performance.md, "Work classes").
-        return probes((mipmap, border), *operands)
-    return by_cost(probes, operands[4].astype(jnp.int32), operands, (mipmap, border))
+    # One batch, not chunks of like N (`_buckets.by_cost`): with the probes'
+    # gathers per tap and nested conds, chunks did not pay (docs/performance.md,
+    # "Work classes").
+    operands = (u, v, ax, ay, count, lam)
+    return probes_along_axis((mipmap, border), *operands, wrap=wrap, max_anisotropy=max_anisotropy)
 
 
-def _probes(shared, u, v, ax, ay, count, lam, *, wrap, max_anisotropy):
-    """The mean of `count` trilinear probes at level `lam` along the major axis (ax, ay) in uv units."""
+def probes_along_axis(shared, u, v, ax, ay, count, lam, *, wrap, max_anisotropy):
+    """The mean of `count` trilinear probes at level `lam` along the major axis (ax, ay) in uv units.
+
+    `shared` = (mipmap, border): the arguments `_buckets.by_cost` would pass
+    whole to each chunk.
+    """
     mipmap, border = shared
     levels = trilinear_levels(mipmap, lam)
 
@@ -112,7 +111,10 @@ def _probes(shared, u, v, ax, ay, count, lam, *, wrap, max_anisotropy):
         active = k < count
         offset = safe_divide(k + 0.5, count) - 0.5
         point = Point.wrapped(u + offset * ax, v + offset * ay, wrap)
-        return jnp.where(active[..., None], trilinear_at(levels, point, wrap, border), 0.0)
+        # A gather per tap, not per texel pair, even with one channel
+        # (docs/performance.md, "Work classes").
+        value = trilinear_at(levels, point, wrap, border, pairs=False)
+        return jnp.where(active[..., None], value, 0.0)
 
     zero = jnp.zeros(u.shape + (mipmap.channels,), mipmap.buffer.dtype)
     # Probe 0 too runs in a `lax.cond` (docs/performance.md, "Work in lax.cond").

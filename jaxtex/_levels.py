@@ -79,8 +79,8 @@ class Level(eqx.Module):
         valid = jnp.ones(x.shape, bool)
         return interpolate(fetch, x, y, valid, height, width, filter=filter, wrap=wrap, border=border)[0]
 
-    def bilinear(self, point: "Point", *, wrap, border):
-        """Bilinear on this level at a point of `Point.wrapped`.
+    def bilinear(self, point: "Point", *, wrap, border, pairs=True):
+        """Bilinear on this level at a point of `Point.wrapped`; `pairs=False`: a gather per tap.
 
         The lean twin of `lookup(filter="bilinear")` for the MIP filters, which
         make two or more such lookups per point at per-point levels
@@ -101,7 +101,7 @@ class Level(eqx.Module):
             share = self._share_inside(point)
             wy = [w * share for w in wy]
         starts = [self.row_start(row) for row in rows]
-        along_rows = self._along_rows(starts, x0.astype(jnp.int32), tx, wrap)
+        along_rows = self._along_rows(starts, x0.astype(jnp.int32), tx, wrap, pairs)
         value = sum(weighted(w_row, along) for along, w_row in zip(along_rows, wy))
         if wrap == "border":
             value = value + weighted(1 - share, jnp.broadcast_to(border, value.shape))
@@ -123,10 +123,10 @@ class Level(eqx.Module):
 
         return inside(point.u_edge, self.width) * inside(point.v_edge, self.height)
 
-    def _along_rows(self, starts, x0, tx, wrap):
+    def _along_rows(self, starts, x0, tx, wrap, pairs):
         """Bilinear along each of the rows starting at `starts`: one value per row."""
         buffer = self.mipmap.buffer
-        if buffer.shape[1] == 1:
+        if buffer.shape[1] == 1 and pairs:
             # One channel: each row's two taps are one gather of a (2, 1)
             # slice (docs/performance.md, "Texel pairs").
             col, tx = column_pair(x0, tx, self.width, wrap)
@@ -238,11 +238,11 @@ def trilinear_levels(mipmap, lam):
     return first, second, t
 
 
-def trilinear_at(levels, point, wrap, border):
-    """Bilinear on both levels of `trilinear_levels` at a `Point`, blended linearly."""
+def trilinear_at(levels, point, wrap, border, *, pairs=True):
+    """Bilinear on both levels of `trilinear_levels` at a `Point`, blended (`pairs`: as `Level.bilinear`)."""
     lower, upper, t = levels
-    a = lower.bilinear(point, wrap=wrap, border=border)
-    b = upper.bilinear(point, wrap=wrap, border=border)
+    a = lower.bilinear(point, wrap=wrap, border=border, pairs=pairs)
+    b = upper.bilinear(point, wrap=wrap, border=border, pairs=pairs)
     return a + weighted(t, b - a)
 
 

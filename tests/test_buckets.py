@@ -1,8 +1,8 @@
 """Work classes (`jaxtex._buckets.by_cost`): points run in chunks of like cost, results in the points' order.
 
-The function is internal; its one user so far is the anisotropic filter,
-whose chunked run is checked here against the same lookup in one batch
-(values bitwise; its derivatives are the whole batch's by construction,
+The function is internal, kept for filters whose per-point work varies
+(the anisotropic filter's probe loop, run by it here, is checked against
+one batch, bitwise; derivatives are the whole batch's by construction,
 checked on `by_cost` itself). Shapes are small and the chunks tiny
 (a few points), so that the sorting, padding and chunking all happen.
 """
@@ -17,8 +17,8 @@ from helpers import assert_eager_matches_jit, assert_vmap_matches_loop
 
 import jaxtex
 from jaxtex import _buckets
-from jaxtex._anisotropic import major_axis, probe_count
-from jaxtex._footprint import entries
+from jaxtex._anisotropic import major_axis, probe_count, probes_along_axis
+from jaxtex._footprint import entries, log2_clamped
 
 _rng = np.random.default_rng(19)
 # 5 × 7 = 35 points: 9 groups of 4 (one point of padding), 3 chunks of 12
@@ -105,7 +105,7 @@ def test_a_small_batch_runs_whole_and_a_chunk_must_hold_whole_groups():
 
 # --- the anisotropic filter in chunks -------------------------------------------
 
-# One channel: the filter runs in chunks only there (docs/performance.md, "Work classes").
+# One channel: its texels are stored with an apron (`MipMap`).
 MIPMAP = jaxtex.build_mipmap(jnp.asarray(_rng.uniform(size=(16, 24, 1))))
 # 203 points with footprints of 0.3 to 12 texels and axis ratios 1 to 6, so
 # that max_anisotropy 3 gives every probe count 1 … 3.
@@ -117,21 +117,29 @@ _angle = _rng.uniform(0, np.pi, size=N_POINTS)
 _cos, _sin = np.cos(_angle), np.sin(_angle)
 _rot = np.stack([np.stack([_cos, -_sin], -1), np.stack([_sin, _cos], -1)], -2)
 J_TEXELS = jnp.asarray(_rot @ (np.diag([1.0, 0.0]) * _ratio + np.diag([0.0, 1.0])) * _scale / _ratio)
-SPEC = jaxtex.Anisotropic(max_anisotropy=3, lod_bias=0.25, axes="singular")
 
 
-def anisotropic(mipmap, uv, J, *, chunk_size):
-    """The anisotropic lookup on the points, in chunks of `chunk_size` (all at once for a large one)."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(_buckets, "CHUNK_SIZE", chunk_size)
-        patch.setattr(_buckets, "GROUP_SIZE", 4)
-        border = jnp.zeros((1,), uv.dtype)
-        return SPEC.lookup(mipmap, uv[..., 0], uv[..., 1], entries(J), wrap="repeat", border=border)
+def probes_in_chunks(mipmap, uv, J, *, chunk_size):
+    """The anisotropic filter's probes on the points, by `by_cost` in chunks of `chunk_size`.
+
+    The filter itself runs its probes in one batch (docs/performance.md,
+    "Work classes"); this checks that its probe loop, the work EWA's probes
+    will share, gives the same values in chunks of like probe count.
+    """
+    p_max, p_min, (ax, ay) = major_axis(entries(J), "singular")
+    count = probe_count(p_max, p_min, 3)
+    lam = log2_clamped(p_max / count, 0.25, MIPMAP.num_levels)
+    height, width = MIPMAP.shapes[0]
+    operands = (uv[..., 0], uv[..., 1], ax / width, ay / height, count, lam)
+    probes = functools.partial(probes_along_axis, wrap="repeat", max_anisotropy=3)
+    shared = (mipmap, jnp.zeros((1,), uv.dtype))
+    cost = count.astype(jnp.int32)
+    return _buckets.by_cost(probes, cost, operands, shared, chunk_size=chunk_size, group_size=4)
 
 
-def test_anisotropic_in_chunks_is_the_whole_batch_bitwise():
-    whole = jax.jit(functools.partial(anisotropic, chunk_size=10**6))
-    chunked = jax.jit(functools.partial(anisotropic, chunk_size=32))
+def test_anisotropic_probes_in_chunks_are_the_whole_batch_bitwise():
+    whole = jax.jit(functools.partial(probes_in_chunks, chunk_size=10**6))
+    chunked = jax.jit(functools.partial(probes_in_chunks, chunk_size=32))
     np.testing.assert_array_equal(chunked(MIPMAP, UV_POINTS, J_TEXELS), whole(MIPMAP, UV_POINTS, J_TEXELS))
     p_max, p_min, _ = major_axis(entries(J_TEXELS), "singular")
     counts = probe_count(p_max, p_min, 3)
