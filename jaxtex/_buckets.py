@@ -13,9 +13,12 @@ at most (chunk size × the range of costs) of work in all
 (docs/performance.md, "Work classes").
 
 The points' values are moved by gathers only (a sort is a permutation), so
-values are the same as without the classes and reverse-mode gradients are
-the gathers' transposes; under `jax.vmap` each chunk's skips become selects,
-the same values at the full cost.
+values are the same as without the classes; derivatives are the whole
+batch's (`by_cost`). Under `jax.vmap` each chunk's skips become selects,
+the same values at the full cost. `sum_while_needed` is the step loop such
+a filter runs: the anisotropic filter runs it in one batch, where chunks
+no longer paid once its probes gathered per tap; `by_cost` is for filters
+whose steps stay dear.
 """
 
 import functools
