@@ -5,12 +5,11 @@ The footprint comes as its four `entries` in texels of level 0
 (docs/performance.md, "Unstacked footprints").
 """
 
-import functools
-
 import jax.numpy as jnp
 
+from ._buckets import sum_while_needed
 from ._footprint import column_norms_of_entries, log2_clamped, singular_values_of_entries
-from ._levels import Point, trilinear_at, trilinear_levels, where_needed
+from ._levels import Point, trilinear_at, trilinear_levels
 from ._numerics import safe_divide, safe_sqrt
 
 ANISOTROPIC_AXES = ("columns", "singular")
@@ -75,11 +74,12 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     The probes are spread evenly over the major axis (its full length, one
     pixel's footprint), each weighted 1/N. The static loop runs up to
     `max_anisotropy` probes, masks those past N, and skips probe k at run
-    time when no point of the batch has N > k. All probes share their two
-    levels. Under magnification (P_max ≤ 1 texel) this is one probe at
-    level max(0, lod_bias): bilinear without a bias. `lod_bias` shifts the
-    level as GL's bias does (EXT_texture_filter_anisotropic applies it to
-    λ); it leaves N alone.
+    time when no point of the batch has N > k, each probe nested in the
+    previous one's cond (`_buckets.sum_while_needed`). All probes share
+    their two levels. Under magnification (P_max ≤ 1 texel) this is one
+    probe at level max(0, lod_bias): bilinear without a bias. `lod_bias`
+    shifts the level as GL's bias does (EXT_texture_filter_anisotropic
+    applies it to λ); it leaves N alone.
     """
     p_max, p_min, (ax, ay) = major_axis(footprint, axes)
     if max_anisotropy == 1:
@@ -89,19 +89,33 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
         return trilinear_at(levels, Point.wrapped(u, v, wrap), wrap, border)
     count = probe_count(p_max, p_min, max_anisotropy)
     lam = log2_clamped(safe_divide(p_max, count), lod_bias, mipmap.num_levels)
-    levels = trilinear_levels(mipmap, lam)
     height, width = mipmap.shapes[0]
     ax, ay = ax / width, ay / height  # in uv units
+    # One batch, not chunks of like N (`_buckets.by_cost`): with the probes'
+    # gathers per tap and nested conds, chunks did not pay (docs/performance.md,
+    # "Work classes").
+    operands = (u, v, ax, ay, count, lam)
+    return probes_along_axis((mipmap, border), *operands, wrap=wrap, max_anisotropy=max_anisotropy)
+
+
+def probes_along_axis(shared, u, v, ax, ay, count, lam, *, wrap, max_anisotropy):
+    """The mean of `count` trilinear probes at level `lam` along the major axis (ax, ay) in uv units.
+
+    `shared` = (mipmap, border): the arguments `_buckets.by_cost` would pass
+    whole to each chunk.
+    """
+    mipmap, border = shared
+    levels = trilinear_levels(mipmap, lam)
 
     def probe(k):
         active = k < count
         offset = safe_divide(k + 0.5, count) - 0.5
         point = Point.wrapped(u + offset * ax, v + offset * ay, wrap)
-        return jnp.where(active[..., None], trilinear_at(levels, point, wrap, border), 0.0)
+        # A gather per tap, not per texel pair, even with one channel
+        # (docs/performance.md, "Work classes").
+        value = trilinear_at(levels, point, wrap, border, pairs=False)
+        return jnp.where(active[..., None], value, 0.0)
 
     zero = jnp.zeros(u.shape + (mipmap.channels,), mipmap.buffer.dtype)
-    total = zero
     # Probe 0 too runs in a `lax.cond` (docs/performance.md, "Work in lax.cond").
-    for k in range(max_anisotropy):
-        total = total + where_needed(k < count, functools.partial(probe, k), zero)
-    return total / count[..., None]
+    return sum_while_needed(probe, count, max_anisotropy, zero) / count[..., None]
