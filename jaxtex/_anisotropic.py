@@ -7,9 +7,8 @@ The footprint comes as its four `entries` in texels of level 0
 
 import jax.numpy as jnp
 
-from ._buckets import sum_while_needed
 from ._footprint import column_norms_of_entries, log2_clamped, singular_values_of_entries
-from ._levels import Point, trilinear_at, trilinear_levels
+from ._levels import Point, sum_while_needed, trilinear_at, trilinear_levels
 from ._numerics import safe_divide, safe_sqrt
 
 ANISOTROPIC_AXES = ("columns", "singular")
@@ -75,7 +74,7 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     pixel's footprint), each weighted 1/N. The static loop runs up to
     `max_anisotropy` probes, masks those past N, and skips probe k at run
     time when no point of the batch has N > k, each probe nested in the
-    previous one's cond (`_buckets.sum_while_needed`). All probes share
+    previous one's cond (`_levels.sum_while_needed`). All probes share
     their two levels. Under magnification (P_max ≤ 1 texel) this is one
     probe at level max(0, lod_bias): bilinear without a bias. `lod_bias`
     shifts the level as GL's bias does (EXT_texture_filter_anisotropic
@@ -91,20 +90,15 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     lam = log2_clamped(safe_divide(p_max, count), lod_bias, mipmap.num_levels)
     height, width = mipmap.shapes[0]
     ax, ay = ax / width, ay / height  # in uv units
-    # One batch, not chunks of like N (`_buckets.by_cost`): with the probes'
-    # gathers per tap and nested conds, chunks did not pay (docs/performance.md,
-    # "Work classes").
-    operands = (u, v, ax, ay, count, lam)
-    return probes_along_axis((mipmap, border), *operands, wrap=wrap, max_anisotropy=max_anisotropy)
+    # One batch, not chunks of points of like N: with the probes' gathers per
+    # tap and nested conds, chunks did not pay (docs/performance.md, "Work classes").
+    return probes_along_axis(mipmap, border, u, v, (ax, ay), count, lam, wrap=wrap,
+                             max_anisotropy=max_anisotropy)  # fmt: skip
 
 
-def probes_along_axis(shared, u, v, ax, ay, count, lam, *, wrap, max_anisotropy):
-    """The mean of `count` trilinear probes at level `lam` along the major axis (ax, ay) in uv units.
-
-    `shared` = (mipmap, border): the arguments `_buckets.by_cost` would pass
-    whole to each chunk.
-    """
-    mipmap, border = shared
+def probes_along_axis(mipmap, border, u, v, axis, count, lam, *, wrap, max_anisotropy):
+    """The mean of `count` trilinear probes at level `lam` along the major `axis` (ax, ay), in uv units."""
+    ax, ay = axis
     levels = trilinear_levels(mipmap, lam)
 
     def probe(k):

@@ -43,7 +43,7 @@ import numpy as np
 
 from ._anisotropic import major_axis
 from ._checks import check_positive_int
-from ._levels import Point, trilinear_at, trilinear_levels, where_needed
+from ._levels import Point, sum_while_needed, trilinear_at, trilinear_levels
 from ._numerics import safe_divide, safe_sqrt
 from ._sampling import weighted
 
@@ -112,10 +112,11 @@ def ewa(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, lod_bias):
 
     `lod_bias` scales the footprint by 2^lod_bias before anything is chosen
     (a bias of 1 on J is no bias on 2J); the probe bound holds for any bias.
-    The static loop runs `ewa_probe_bound(max_anisotropy)` probe pairs around
-    the centre probe, masks those past each point's K, and skips pair k at
-    run time when no point of the batch has K ≥ k (the work per point is its
-    probe count, as in anisotropic filtering). All probes share two levels.
+    Up to `ewa_probe_bound(max_anisotropy)` probe pairs run around the
+    centre probe, those past each point's K masked; pair k runs, in a cond
+    nested in pair k − 1's, only while some point of the batch has K ≥ k
+    (`_levels.sum_while_needed`: the work per point is its probe count, as
+    in anisotropic filtering). All probes share two levels.
     """
     bound = ewa_probe_bound(max_anisotropy)
     scale = jnp.exp2(lod_bias)
@@ -135,16 +136,18 @@ def ewa(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, lod_bias):
     du, dv = step * ax / width, step * ay / height
 
     def probe(k):
-        return trilinear_at(levels, Point.wrapped(u + k * du, v + k * dv, wrap), wrap, border)
+        # A gather per tap, as anisotropic filtering's probes (docs/performance.md, "Work classes").
+        point = Point.wrapped(u + k * du, v + k * dv, wrap)
+        return trilinear_at(levels, point, wrap, border, pairs=False)
 
-    def pair(k):
+    def term(k):
+        """The centre probe (k = 0), or the pair of probes k steps either side of it."""
+        if k == 0:
+            return weighted(inverse_sum, probe(0))
         weight = jnp.exp(-0.5 * (EWA_REACH * safe_divide(k, count.astype(u.dtype))) ** 2)
         weight = jnp.where(k <= count, weight * inverse_sum, 0.0)
         return weighted(weight, probe(k) + probe(-k))
 
-    # The centre probe too runs in a `lax.cond` (docs/performance.md, "Work in lax.cond").
     zero = jnp.zeros(u.shape + (mipmap.channels,), mipmap.buffer.dtype)
-    total = where_needed(jnp.ones(u.shape, bool), lambda: weighted(inverse_sum, probe(0)), zero)
-    for k in range(1, bound + 1):
-        total = total + where_needed(k <= count, functools.partial(pair, k), zero)
-    return total
+    # Term k runs while some point has K ≥ k, each in a cond nested in the last's.
+    return sum_while_needed(term, count + 1, bound + 1, zero)
