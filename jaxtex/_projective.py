@@ -352,50 +352,185 @@ def hartley_normalization(points: Float[Array, "n 2"], weights: Float[Array, " n
     )
 
 
-def _smallest_singular(rows, weights):
-    """SVD of `√weights · rows`, padded with zero rows to at least as many rows as columns.
+# The DLT's null vector, without an SVD.
+#
+# With p = (x, y, 1) a normalized source point and (x′, y′) its normalized
+# destination, the two rows of A are [0ᵀ, −pᵀ, y′pᵀ] and [pᵀ, 0ᵀ, −x′pᵀ], so
+# the 9 × 9 normal matrix M = Aᵀ W A has four distinct 3 × 3 blocks,
+#
+#     M = [ S    0   −Bx ]     S  = Σ w p pᵀ,          Bx = Σ w x′ p pᵀ,
+#         [ 0    S   −By ]     By = Σ w y′ p pᵀ,       C  = Σ w (x′² + y′²) p pᵀ,
+#         [ −Bx −By   C  ],
+#
+# 24 sums over the points (`_moments`). Everything below is scalar
+# arithmetic on those sums, unrolled: under vmap it is elementwise over the
+# batch, where a batched SVD, eigh or LU ran one small LAPACK call per problem
+# (and vmapped batched solves have deadlocked XLA:CPU at batch ≥ 8192).
+# Solves with M are only ever needed in the gauge h₉ = 1 (the normalized H[2, 2],
+# proportional to w at the source centroid: positive when the points lie in
+# front), i.e. with M's leading 8 × 8 block M₁₁, which block elimination by S
+# reduces to a 3 × 3 and a 2 × 2 solve (`_gauge_solve`).
 
-    A zero row changes neither AᵀA nor the right singular vectors, and lets
-    `full_matrices=False` (which has a derivative rule) return all of them,
-    the null vector of the 8 × 9 system of N = 4 included.
+# Regularization of the gauge solves, in ε of the dtype times the block's
+# trace: it keeps them finite where S or the reduced 2 × 2 is singular
+# (collinear or too few points), and cannot bias the result, which is the
+# fixed point of a refinement whose residuals do not involve the solve.
+GAUGE_REGULARIZATION_IN_EPS = 64
+# Newton steps on the eigenvector equation after the gauge solution; each
+# squares the relative error down to the rounding floor (one step reaches it
+# for exact data, two leave noisy data at float64's rounding; see
+# docs/performance.md, "Batched DLT").
+DLT_REFINEMENT_STEPS = 3
+
+
+def _point_columns(p, q):
+    one = jnp.ones_like(p[:, 0])
+    return (p[:, 0], p[:, 1], one), q[:, 0], q[:, 1]
+
+
+def _moments(p, q, w):
+    """S, Bx, By, C (see above) as 3 × 3 tuples of scalars."""
+    P, xq, yq = _point_columns(p, q)
+    factors = (w, w * xq, w * yq, w * (xq * xq + yq * yq))
+
+    def block(f):
+        upper = {(a, b): jnp.sum(f * P[a] * P[b]) for a in range(3) for b in range(a, 3)}
+        return tuple(tuple(upper[min(a, b), max(a, b)] for b in range(3)) for a in range(3))
+
+    return tuple(block(f) for f in factors)
+
+
+def _normal_product(p, q, w, h):
+    """`(Aᵀ W A h, Σ w (A h)²)` from the per-point residuals A h, for h a 9-tuple.
+
+    Never through M: the residuals' rounding is a small perturbation of A
+    (backward stable), so a fixed point of the refinement is as accurate as
+    the SVD of A, where rounding in M (any product M h) costs cond(A)².
     """
-    A = jnp.sqrt(weights)[:, None] * rows
-    if A.shape[0] < A.shape[1]:
-        A = jnp.concatenate([A, jnp.zeros((A.shape[1] - A.shape[0], A.shape[1]), A.dtype)])
-    _, s, vt = jnp.linalg.svd(A, full_matrices=False)
-    return s, vt
+    P, xq, yq = _point_columns(p, q)
+    a, b, c = (sum(h[3 * i + j] * P[j] for j in range(3)) for i in range(3))
+    rx, ry = yq * c - b, a - xq * c
+    coefficients = (w * ry, -w * rx, w * (yq * rx - xq * ry))
+    g = tuple(jnp.sum(k * P[j]) for k in coefficients for j in range(3))
+    return g, jnp.sum(w * (rx * rx + ry * ry))
+
+
+def _dot(a, b):
+    return sum(ai * bi for ai, bi in zip(a, b))
+
+
+def _matvec(A, x):
+    return tuple(_dot(row, x) for row in A)
+
+
+def _sym_inverse3(A, shift):
+    """(A + shift I)⁻¹ for a symmetric 3 × 3 A, by the adjugate; zero where singular."""
+    A = tuple(tuple(A[i][j] + (shift if i == j else 0) for j in range(3)) for i in range(3))
+    cof = _cofactors(A)
+    inv_det = safe_divide(1.0, _dot(A[0], cof[0]))
+    return tuple(tuple(cof[j][i] * inv_det for j in range(3)) for i in range(3))
+
+
+def _gauge_factor(moments):
+    """Solves with K = M₁₁ + regularization, M₁₁ the leading 8 × 8 block of M, prepared once.
+
+    Block elimination: for K d = e with d = (d₁, d₂, d₃), d₃ of length 2 and
+    B′ = B[:, :2], d₁ = S⁻¹ (e₁ + Bx′ d₃), d₂ = S⁻¹ (e₂ + By′ d₃), and
+    R′ d₃ = e₃ + Bx′ᵀ S⁻¹ e₁ + By′ᵀ S⁻¹ e₂, with the Schur complement
+    R′ = C′ − Bx′ᵀ S⁻¹ Bx′ − By′ᵀ S⁻¹ By′ (S and C′ regularized by
+    `GAUGE_REGULARIZATION_IN_EPS` ε of their traces). Returns the pieces and
+    the two regularizations.
+    """
+    S, Bx, By, C = moments
+    eps = GAUGE_REGULARIZATION_IN_EPS * jnp.finfo(S[0][0].dtype).eps
+    reg_s, reg_c = eps * (S[0][0] + S[1][1] + S[2][2]), eps * (C[0][0] + C[1][1] + C[2][2])
+    S_inv = _sym_inverse3(S, reg_s)
+    bx, by = ([tuple(B[i][k] for i in range(3)) for k in range(2)] for B in (Bx, By))
+    sx, sy = ([_matvec(S_inv, col) for col in cols] for cols in (bx, by))
+    R = [[C[i][j] + (reg_c if i == j else 0) - _dot(bx[i], sx[j]) - _dot(by[i], sy[j]) for j in range(2)]
+         for i in range(2)]  # fmt: skip
+    inv_det = safe_divide(1.0, _det2(R[0][0], R[0][1], R[1][0], R[1][1]))
+    R_inv = ((R[1][1] * inv_det, -R[0][1] * inv_det), (-R[1][0] * inv_det, R[0][0] * inv_det))
+    return (S_inv, bx, by, sx, sy, R_inv), (reg_s, reg_c)
+
+
+def _gauge_solve(factor, e):
+    """K⁻¹ e for an 8-tuple e (see `_gauge_factor`)."""
+    S_inv, bx, by, sx, sy, R_inv = factor
+    u1, u2 = _matvec(S_inv, e[0:3]), _matvec(S_inv, e[3:6])
+    d3 = _matvec(R_inv, [e[6 + i] + _dot(bx[i], u1) + _dot(by[i], u2) for i in range(2)])
+    d1 = tuple(u1[i] + sx[0][i] * d3[0] + sx[1][i] * d3[1] for i in range(3))
+    d2 = tuple(u2[i] + sy[0][i] * d3[0] + sy[1][i] * d3[1] for i in range(3))
+    return d1 + d2 + d3
+
+
+def _eigen_residual(p, q, w, h):
+    """The Rayleigh quotient ρ of h and the first 8 entries of (M − ρ) h, from residuals."""
+    g, r2 = _normal_product(p, q, w, h)
+    rho = safe_divide(r2, _dot(h, h))
+    return rho, tuple(gk - rho * hk for gk, hk in zip(g[:8], h[:8]))
+
+
+def _gauge_null_vector(p, q, w):
+    """The null vector of M in the gauge h₉ = 1 (a 9-tuple), and K's factor and regularizations.
+
+    Start: the minimizer of hᵀ M h with h₉ = 1 fixed (what kornia's "lu"
+    solver computes), K z = −m₁₂, m₁₂ the first 8 entries of M's last
+    column. Then refinement steps h ← h − K⁻¹ ((M − ρ) h)₁..₈ (h₉ = 1 kept), ρ
+    the Rayleigh quotient, whose fixed point is the eigenvector of the
+    smallest eigenvalue — the SVD's null vector, on noisy data too; the
+    error shrinks by (ρ + regularization) / λ_min(M₁₁) per step.
+    """
+    S, Bx, By, C = _moments(p, q, w)
+    factor, regs = _gauge_factor((S, Bx, By, C))
+    minus_m12 = tuple(Bx[i][2] for i in range(3)) + tuple(By[i][2] for i in range(3)) + (-C[0][2], -C[1][2])
+    z = _gauge_solve(factor, minus_m12)
+    one = jnp.ones_like(S[0][0])
+
+    def step(_, z):
+        _, e = _eigen_residual(p, q, w, z + (one,))
+        return tuple(zk - dk for zk, dk in zip(z, _gauge_solve(factor, e)))
+
+    # A loop, not unrolled: its body compiles once (unrolled, the DLT took 4× longer to compile).
+    z = jax.lax.fori_loop(0, DLT_REFINEMENT_STEPS, step, z)
+    return z + (one,), factor, regs
 
 
 @jax.custom_jvp
-def _weighted_null_vector(rows, weights):
-    """The unit h minimizing `Σ_k weights_k (rows_k · h)²`, up to sign: the
-    eigenvector of `M = rowsᵀ diag(weights) rows` for its smallest eigenvalue.
-
-    Computed as the last right singular vector of `√weights · rows`: the
-    SVD's error grows with cond(A), `eigh(M)`'s with cond(A)². In float32
-    at pixel coordinates of 10⁴ that halves the reprojection error (about
-    0.005 px where `eigh` gave up to 0.012 px, past the 0.01 px asked for;
-    `tests/test_projective.py::test_large_coordinates_in_float32`).
+def _weighted_null_vector(p, q, w):
+    """The unit h minimizing `Σ_k w_k (A_k h)²` (A's rows from the normalized
+    points p → q), with h₉ > 0: M's eigenvector for its smallest eigenvalue, as a 9-tuple.
     """
-    return _smallest_singular(rows, weights)[1][-1]
+    h = _gauge_null_vector(p, q, w)[0]
+    return tuple(hk / jnp.sqrt(_dot(h, h)) for hk in h)
 
 
 @_weighted_null_vector.defjvp
 def _weighted_null_vector_jvp(primals, tangents):
     # The eigenvector derivative of the symmetric M (Magnus & Neudecker,
-    # *Matrix Differential Calculus*, ch. 8): dh = Σ_{j≠min} v_j (v_jᵀ dM h) / (λ_min − λ_j),
-    # λ = s², with dM written in the weights themselves rather than in
-    # √weights, whose derivative is infinite at a zero weight. Undefined (a
-    # division by zero) where the null space has dimension > 1, as h is.
-    rows, weights = primals
-    drows, dweights = tangents
-    s, vt = _smallest_singular(rows, weights)
-    h = vt[-1]
-    r, dr = rows @ h, drows @ h
-    dM_h = drows.T @ (weights * r) + rows.T @ (weights * dr) + rows.T @ (dweights * r)
-    lam = s * s
-    others = vt[:-1]
-    return h, others.T @ ((others @ dM_h) / (lam[-1] - lam[:-1]))
+    # *Matrix Differential Calculus*, ch. 8), in the gauge u = h / h₉:
+    # (M₁₁ − λ) du = dλ u − (dM u)₁..₈ with du₉ = 0 and dλ = hᵀ dM h, then
+    # dh = h₉ (du − h (hᵀ du)). The solve is by K: du ← K⁻¹ (rhs + (λ + reg) du),
+    # the fixed point of M₁₁ − λ. dM h is the derivative of `_normal_product`
+    # at fixed h: written in the weights themselves, finite at a zero weight.
+    # Undefined where the null space has dimension > 1, as h is.
+    p, q, w = primals
+    u, factor, (reg_s, reg_c) = _gauge_null_vector(p, q, w)
+    norm = jnp.sqrt(_dot(u, u))
+    h = tuple(uk / norm for uk in u)
+    (_, lam), (dg, _) = jax.jvp(lambda p, q, w: _normal_product(p, q, w, h), primals, tangents)
+    dlam = _dot(h, dg)
+    rhs = tuple(dlam * uk - dk * norm for uk, dk in zip(u[:8], dg[:8]))
+    shift = (lam + reg_s,) * 6 + (lam + reg_c,) * 2
+    du = jax.lax.fori_loop(
+        0,
+        DLT_REFINEMENT_STEPS,
+        lambda _, du: _gauge_solve(factor, tuple(r + s * d for r, s, d in zip(rhs, shift, du))),
+        _gauge_solve(factor, rhs),
+    )
+    du = du + (jnp.zeros_like(lam),)
+    along = _dot(h, du)
+    return h, tuple((dk - hk * along) / norm for hk, dk in zip(h, du))
 
 
 def check_correspondences(src, dst) -> tuple[Array, Array]:
@@ -410,6 +545,20 @@ def check_correspondences(src, dst) -> tuple[Array, Array]:
         raise ValueError(f"a homography needs N >= 4 correspondences, got N = {src.shape[0]}.")
     float_dtype(src=src, dst=dst)
     return src, dst
+
+
+def _four_point_homography(src, dst):
+    """`homography_from_points` of four correspondences: `quad_to_quad`'s closed form, oriented.
+
+    Four points in general position determine H, so the DLT's least squares
+    has nothing to average; the closed form is its exact solution, 100× faster
+    batched (docs/performance.md, "Batched DLT"), and as accurate in float32.
+    The orientation vote of `orient_homography` is taken on the rows of
+    scalars, before the one normalization (a stacked H cost 3× the closed form).
+    """
+    H = _matmul(_heckbert(dst), _oriented_adjugate(_heckbert(src)))
+    votes = sum(jnp.sign(H[2][0] * x + H[2][1] * y + H[2][2]) for x, y in _rows_of_quad(src))
+    return _normalized(_scaled(H, jnp.where(votes < 0, -1, 1).astype(src.dtype)))
 
 
 def homography_from_points(
@@ -449,6 +598,8 @@ def homography_from_points(
     n = src.shape[0]
     dtype = float_dtype(src=src, dst=dst, **({} if weights is None else {"weights": weights}))
     src, dst = src.astype(dtype), dst.astype(dtype)
+    if weights is None and n == 4:
+        return _four_point_homography(src, dst)
     if weights is None:
         weights = jnp.ones((n,), dtype)
     else:
@@ -456,16 +607,9 @@ def homography_from_points(
         check_shape("weights", weights, (n,))
     T_src = hartley_normalization(src, weights)
     T_dst = hartley_normalization(dst, weights)
-    p = apply_homography(T_src, src)
-    q = apply_homography(T_dst, dst)
-    ph = jnp.concatenate([p, jnp.ones((n, 1), dtype)], axis=1)
-    zeros = jnp.zeros_like(ph)
-    rows_x = jnp.concatenate([zeros, -ph, q[:, 1:2] * ph], axis=1)
-    rows_y = jnp.concatenate([ph, zeros, -q[:, 0:1] * ph], axis=1)
-    rows = jnp.concatenate([rows_x, rows_y], axis=0)
-    h = _weighted_null_vector(rows, jnp.concatenate([weights, weights]))
-    H_normalized = h.reshape(3, 3)
-    H = invert_homography(T_dst) @ H_normalized @ T_src
+    h = _weighted_null_vector(apply_homography(T_src, src), apply_homography(T_dst, dst), weights)
+    H = _matmul(_matmul(_oriented_adjugate(_rows(T_dst)), (h[0:3], h[3:6], h[6:9])), _rows(T_src))
+    H = _flat(H).reshape(3, 3)
     return orient_homography(H, src, weights=weights)
 
 
