@@ -383,25 +383,37 @@ GAUGE_REGULARIZATION_IN_EPS = 64
 DLT_REFINEMENT_STEPS = 3
 
 
+def _mv(A, x):
+    """A x for a small matrix, as a product and a sum (elementwise under vmap: no batched dot)."""
+    return jnp.sum(A * x[None, :], axis=1)
+
+
+def _mm(A, B):
+    return jnp.sum(A[:, :, None] * B[None, :, :], axis=1)
+
+
 def _point_columns(p, q):
     one = jnp.ones_like(p[:, 0])
     return (p[:, 0], p[:, 1], one), q[:, 0], q[:, 1]
 
 
 def _moments(p, q, w):
-    """S, Bx, By, C (see above) as 3 × 3 tuples of scalars."""
+    """S, Bx, By, C (see above), stacked on the last axis: `(3, 3, 4)`.
+
+    Sums of per-point scalars, one sum per distinct entry: under vmap they
+    fuse into loops over the points, where a stacked `(n, 3, 3, 4)` product
+    ran 8× slower at 10,000 problems.
+    """
     P, xq, yq = _point_columns(p, q)
     factors = (w, w * xq, w * yq, w * (xq * xq + yq * yq))
-
-    def block(f):
-        upper = {(a, b): jnp.sum(f * P[a] * P[b]) for a in range(3) for b in range(a, 3)}
-        return tuple(tuple(upper[min(a, b), max(a, b)] for b in range(3)) for a in range(3))
-
-    return tuple(block(f) for f in factors)
+    pairs = [(a, b) for a in range(3) for b in range(a, 3)]
+    upper = {(a, b, k): jnp.sum(f * P[a] * P[b]) for k, f in enumerate(factors) for a, b in pairs}
+    entries = [upper[min(a, b), max(a, b), k] for a in range(3) for b in range(3) for k in range(4)]
+    return jnp.stack(entries).reshape(3, 3, 4)
 
 
 def _normal_product(p, q, w, h):
-    """`(Aᵀ W A h, Σ w (A h)²)` from the per-point residuals A h, for h a 9-tuple.
+    """`(Aᵀ W A h, Σ w (A h)²)` from the per-point residuals A h, for h of shape `(9,)`.
 
     Never through M: the residuals' rounding is a small perturbation of A
     (backward stable), so a fixed point of the refinement is as accurate as
@@ -411,24 +423,14 @@ def _normal_product(p, q, w, h):
     a, b, c = (sum(h[3 * i + j] * P[j] for j in range(3)) for i in range(3))
     rx, ry = yq * c - b, a - xq * c
     coefficients = (w * ry, -w * rx, w * (yq * rx - xq * ry))
-    g = tuple(jnp.sum(k * P[j]) for k in coefficients for j in range(3))
+    g = jnp.stack([jnp.sum(k * P[j]) for k in coefficients for j in range(3)])
     return g, jnp.sum(w * (rx * rx + ry * ry))
 
 
-def _dot(a, b):
-    return sum(ai * bi for ai, bi in zip(a, b))
-
-
-def _matvec(A, x):
-    return tuple(_dot(row, x) for row in A)
-
-
-def _sym_inverse3(A, shift):
-    """(A + shift I)⁻¹ for a symmetric 3 × 3 A, by the adjugate; zero where singular."""
-    A = tuple(tuple(A[i][j] + (shift if i == j else 0) for j in range(3)) for i in range(3))
-    cof = _cofactors(A)
-    inv_det = safe_divide(1.0, _dot(A[0], cof[0]))
-    return tuple(tuple(cof[j][i] * inv_det for j in range(3)) for i in range(3))
+def _sym_inverse3(A):
+    """A⁻¹ for a symmetric 3 × 3 A, by the adjugate (its cofactors); zero where singular."""
+    cof = jnp.cross(jnp.roll(A, -1, axis=0), jnp.roll(A, -2, axis=0))
+    return cof * safe_divide(1.0, jnp.sum(A[0] * cof[0]))
 
 
 def _gauge_factor(moments):
@@ -441,38 +443,30 @@ def _gauge_factor(moments):
     `GAUGE_REGULARIZATION_IN_EPS` ε of their traces). Returns the pieces and
     the two regularizations.
     """
-    S, Bx, By, C = moments
-    eps = GAUGE_REGULARIZATION_IN_EPS * jnp.finfo(S[0][0].dtype).eps
-    reg_s, reg_c = eps * (S[0][0] + S[1][1] + S[2][2]), eps * (C[0][0] + C[1][1] + C[2][2])
-    S_inv = _sym_inverse3(S, reg_s)
-    bx, by = ([tuple(B[i][k] for i in range(3)) for k in range(2)] for B in (Bx, By))
-    sx, sy = ([_matvec(S_inv, col) for col in cols] for cols in (bx, by))
-    R = [[C[i][j] + (reg_c if i == j else 0) - _dot(bx[i], sx[j]) - _dot(by[i], sy[j]) for j in range(2)]
-         for i in range(2)]  # fmt: skip
-    inv_det = safe_divide(1.0, _det2(R[0][0], R[0][1], R[1][0], R[1][1]))
-    R_inv = ((R[1][1] * inv_det, -R[0][1] * inv_det), (-R[1][0] * inv_det, R[0][0] * inv_det))
-    return (S_inv, bx, by, sx, sy, R_inv), (reg_s, reg_c)
+    S, Bx, By, C = (moments[..., k] for k in range(4))
+    eps = GAUGE_REGULARIZATION_IN_EPS * jnp.finfo(S.dtype).eps
+    reg_s, reg_c = eps * jnp.trace(S), eps * jnp.trace(C)
+    S_inv = _sym_inverse3(S + reg_s * jnp.eye(3, dtype=S.dtype))
+    B = jnp.concatenate([Bx[:, :2], By[:, :2]], axis=1)
+    X = _mm(S_inv, B)  # S⁻¹ [Bx′ By′]
+    BtX = jnp.sum(B[:, :, None] * X[:, None, :], axis=0)
+    R = C[:2, :2] + reg_c * jnp.eye(2, dtype=S.dtype) - BtX[:2, :2] - BtX[2:, 2:]
+    inv_det = safe_divide(1.0, R[0, 0] * R[1, 1] - R[0, 1] * R[1, 0])
+    R_inv = jnp.stack([jnp.stack([R[1, 1], -R[0, 1]]), jnp.stack([-R[1, 0], R[0, 0]])]) * inv_det
+    return (S_inv, B, X, R_inv), (reg_s, reg_c)
 
 
 def _gauge_solve(factor, e):
-    """K⁻¹ e for an 8-tuple e (see `_gauge_factor`)."""
-    S_inv, bx, by, sx, sy, R_inv = factor
-    u1, u2 = _matvec(S_inv, e[0:3]), _matvec(S_inv, e[3:6])
-    d3 = _matvec(R_inv, [e[6 + i] + _dot(bx[i], u1) + _dot(by[i], u2) for i in range(2)])
-    d1 = tuple(u1[i] + sx[0][i] * d3[0] + sx[1][i] * d3[1] for i in range(3))
-    d2 = tuple(u2[i] + sy[0][i] * d3[0] + sy[1][i] * d3[1] for i in range(3))
-    return d1 + d2 + d3
-
-
-def _eigen_residual(p, q, w, h):
-    """The Rayleigh quotient ρ of h and the first 8 entries of (M − ρ) h, from residuals."""
-    g, r2 = _normal_product(p, q, w, h)
-    rho = safe_divide(r2, _dot(h, h))
-    return rho, tuple(gk - rho * hk for gk, hk in zip(g[:8], h[:8]))
+    """K⁻¹ e for e of shape `(8,)` (see `_gauge_factor`)."""
+    S_inv, B, X, R_inv = factor
+    U = _mm(S_inv, jnp.stack([e[0:3], e[3:6]], axis=1))  # (S⁻¹ e₁, S⁻¹ e₂) as columns
+    rhs = e[6:8] + jnp.sum(B[:, :2] * U[:, 0:1], axis=0) + jnp.sum(B[:, 2:] * U[:, 1:2], axis=0)
+    d3 = _mv(R_inv, rhs)
+    return jnp.concatenate([U[:, 0] + _mv(X[:, :2], d3), U[:, 1] + _mv(X[:, 2:], d3), d3])
 
 
 def _gauge_null_vector(p, q, w):
-    """The null vector of M in the gauge h₉ = 1 (a 9-tuple), and K's factor and regularizations.
+    """The null vector of M in the gauge h₉ = 1, and K's factor and regularizations.
 
     Start: the minimizer of hᵀ M h with h₉ = 1 fixed (what kornia's "lu"
     solver computes), K z = −m₁₂, m₁₂ the first 8 entries of M's last
@@ -481,28 +475,28 @@ def _gauge_null_vector(p, q, w):
     smallest eigenvalue — the SVD's null vector, on noisy data too; the
     error shrinks by (ρ + regularization) / λ_min(M₁₁) per step.
     """
-    S, Bx, By, C = _moments(p, q, w)
-    factor, regs = _gauge_factor((S, Bx, By, C))
-    minus_m12 = tuple(Bx[i][2] for i in range(3)) + tuple(By[i][2] for i in range(3)) + (-C[0][2], -C[1][2])
-    z = _gauge_solve(factor, minus_m12)
-    one = jnp.ones_like(S[0][0])
+    moments = _moments(p, q, w)
+    factor, regs = _gauge_factor(moments)
+    Bx, By, C = moments[:, 2, 1], moments[:, 2, 2], moments[:2, 2, 3]
+    one = jnp.ones((1,), p.dtype)
 
     def step(_, z):
-        _, e = _eigen_residual(p, q, w, z + (one,))
-        return tuple(zk - dk for zk, dk in zip(z, _gauge_solve(factor, e)))
+        h = jnp.concatenate([z, one])
+        g, r2 = _normal_product(p, q, w, h)
+        return z - _gauge_solve(factor, g[:8] - safe_divide(r2, jnp.sum(h * h)) * z)
 
-    # A loop, not unrolled: its body compiles once (unrolled, the DLT took 4× longer to compile).
-    z = jax.lax.fori_loop(0, DLT_REFINEMENT_STEPS, step, z)
-    return z + (one,), factor, regs
+    # A loop, not unrolled: its body compiles once.
+    z = jax.lax.fori_loop(0, DLT_REFINEMENT_STEPS, step, _gauge_solve(factor, jnp.concatenate([Bx, By, -C])))
+    return jnp.concatenate([z, one]), factor, regs
 
 
 @jax.custom_jvp
 def _weighted_null_vector(p, q, w):
     """The unit h minimizing `Σ_k w_k (A_k h)²` (A's rows from the normalized
-    points p → q), with h₉ > 0: M's eigenvector for its smallest eigenvalue, as a 9-tuple.
+    points p → q), with h₉ > 0: M's eigenvector for its smallest eigenvalue.
     """
     h = _gauge_null_vector(p, q, w)[0]
-    return tuple(hk / jnp.sqrt(_dot(h, h)) for hk in h)
+    return h / jnp.sqrt(jnp.sum(h * h))
 
 
 @_weighted_null_vector.defjvp
@@ -516,21 +510,15 @@ def _weighted_null_vector_jvp(primals, tangents):
     # Undefined where the null space has dimension > 1, as h is.
     p, q, w = primals
     u, factor, (reg_s, reg_c) = _gauge_null_vector(p, q, w)
-    norm = jnp.sqrt(_dot(u, u))
-    h = tuple(uk / norm for uk in u)
+    norm = jnp.sqrt(jnp.sum(u * u))
+    h = u / norm
     (_, lam), (dg, _) = jax.jvp(lambda p, q, w: _normal_product(p, q, w, h), primals, tangents)
-    dlam = _dot(h, dg)
-    rhs = tuple(dlam * uk - dk * norm for uk, dk in zip(u[:8], dg[:8]))
-    shift = (lam + reg_s,) * 6 + (lam + reg_c,) * 2
-    du = jax.lax.fori_loop(
-        0,
-        DLT_REFINEMENT_STEPS,
-        lambda _, du: _gauge_solve(factor, tuple(r + s * d for r, s, d in zip(rhs, shift, du))),
-        _gauge_solve(factor, rhs),
-    )
-    du = du + (jnp.zeros_like(lam),)
-    along = _dot(h, du)
-    return h, tuple((dk - hk * along) / norm for hk, dk in zip(h, du))
+    rhs = jnp.sum(h * dg) * u[:8] - norm * dg[:8]
+    shift = jnp.concatenate([jnp.full((6,), lam + reg_s), jnp.full((2,), lam + reg_c)])
+    du = jax.lax.fori_loop(0, DLT_REFINEMENT_STEPS, lambda _, du: _gauge_solve(factor, rhs + shift * du),
+                           _gauge_solve(factor, rhs))  # fmt: skip
+    du = jnp.concatenate([du, jnp.zeros((1,), du.dtype)])
+    return h, (du - h * jnp.sum(h * du)) / norm
 
 
 def check_correspondences(src, dst) -> tuple[Array, Array]:
@@ -608,7 +596,7 @@ def homography_from_points(
     T_src = hartley_normalization(src, weights)
     T_dst = hartley_normalization(dst, weights)
     h = _weighted_null_vector(apply_homography(T_src, src), apply_homography(T_dst, dst), weights)
-    H = _matmul(_matmul(_oriented_adjugate(_rows(T_dst)), (h[0:3], h[3:6], h[6:9])), _rows(T_src))
+    H = _matmul(_matmul(_oriented_adjugate(_rows(T_dst)), _rows(h.reshape(3, 3))), _rows(T_src))
     H = _flat(H).reshape(3, 3)
     return orient_homography(H, src, weights=weights)
 

@@ -338,12 +338,16 @@ def test_quad_to_quad_maps_src_corners_to_dst_corners():
 
 def test_closed_form_equals_dlt_at_four_points():
     # The DLT of the four corner correspondences is the closed form (an oracle
-    # both ways: a different algorithm for the same unique homography).
+    # both ways: a different algorithm for the same unique homography). With
+    # weights the DLT takes its general path (least squares); without, at
+    # N = 4, it is the closed form itself.
+    weighted = JITTED["homography_from_points_weighted"]
     for src, dst, closed_form in [
         (SQUARE, QUAD, square_to_quad(QUAD)),
         (RECT, DST_QUAD, quad_to_quad(RECT, DST_QUAD)),
         (QUAD, SQUARE, quad_to_square(QUAD)),
     ]:
+        np.testing.assert_allclose(weighted(src, dst, np.full(4, 0.7)), closed_form, atol=1e-12)
         np.testing.assert_allclose(homography_from_points(src, dst), closed_form, atol=1e-12)
 
 
@@ -506,7 +510,10 @@ BIG_W, BIG_H = 10_000.0, 7_000.0  # a non-square 10⁴ px image
 BIG_RECT = np.array([[0.0, 0.0], [BIG_W, 0.0], [BIG_W, BIG_H], [0.0, BIG_H]])
 
 
-def _big_cases(n_points, seed=15, batch=6, spread=0.1):
+BIG_BATCH = 200  # problems per case: accuracy is a claim about many random problems, not a few
+
+
+def _big_cases(n_points, seed=15, batch=BIG_BATCH, spread=0.1):
     """Float32 correspondences in a 10⁴ px image: the image's corners (plus
     interior points) and their images under homographies that move each
     corner by up to `spread` of the image size; dst computed in float64."""
@@ -521,10 +528,38 @@ def _big_cases(n_points, seed=15, batch=6, spread=0.1):
     return np.float32(src), np.float32(dst)
 
 
-def _reprojection_error(H, src, dst):
-    """Max |H(src) − dst| in px, H applied in float32 (its own dtype)."""
+def _reprojection_errors(H, src, dst):
+    """Max |H(src) − dst| in px of each problem, H applied in float32 (its own dtype)."""
     mapped = np.asarray(jax.vmap(apply_homography)(H, src), np.float64)
-    return np.abs(mapped - dst.astype(np.float64)).max()
+    return np.abs(mapped - dst.astype(np.float64)).max(axis=(1, 2))
+
+
+def _reprojection_error(H, src, dst):
+    return _reprojection_errors(H, src, dst).max()
+
+
+def _svd_dlt_float32(src, dst):
+    """The reference estimator, independent of jaxtex: Hartley's normalized DLT
+    (centroid 0, RMS radius √2) by numpy's float32 SVD of A, what jaxtex computed
+    before its null vector came from the normal matrix."""
+
+    def similarity(points):
+        centre = points.mean(axis=1, keepdims=True)
+        scale = np.sqrt(2) / np.sqrt(((points - centre) ** 2).sum(axis=2).mean(axis=1))
+        T = np.zeros((len(points), 3, 3), np.float32)
+        T[:, 0, 0] = T[:, 1, 1] = scale
+        T[:, :2, 2] = -scale[:, None] * centre[:, 0]
+        T[:, 2, 2] = 1
+        return T, (points - centre) * scale[:, None, None]
+
+    (T_src, p), (T_dst, q) = similarity(src), similarity(dst)
+    ph = np.concatenate([p, np.ones(p.shape[:2] + (1,), np.float32)], axis=2)
+    zeros = np.zeros_like(ph)
+    rows_x = np.concatenate([zeros, -ph, q[..., 1:2] * ph], axis=2)
+    rows_y = np.concatenate([ph, zeros, -q[..., 0:1] * ph], axis=2)
+    A = np.concatenate([rows_x, rows_y], axis=1).astype(np.float32)
+    h = np.linalg.svd(A)[2][:, -1]
+    return (np.linalg.inv(T_dst) @ h.reshape(-1, 3, 3) @ T_src).astype(np.float32)
 
 
 @pytest.mark.parametrize("direction", ["forward", "backward"])
@@ -534,12 +569,23 @@ def test_large_coordinates_in_float32(direction):
     if direction == "backward":
         (src4, dst4), (src12, dst12) = (dst4, src4), (dst12, src12)
     H_4 = jax.vmap(quad_to_quad)(src4, dst4)
+    H_4_dlt = jax.vmap(homography_from_points)(src4, dst4)  # the closed form, oriented
     H_12 = jax.vmap(homography_from_points)(src12, dst12)
     assert_dtype(H_4, np.float32)
     assert_dtype(H_12, np.float32)
     assert _reprojection_error(H_4, src4, dst4) < 1e-2
-    # (Regression: an `eigh` of AᵀA in float32 gave 0.0117 px here, the SVD of A 0.0049.)
-    assert _reprojection_error(H_12, src12, dst12) < 1e-2
+    assert _reprojection_error(H_4_dlt, src4, dst4) < 1e-2
+    # (Regression: an `eigh` of AᵀA in float32 gave 0.0117 px here, the SVD of A 0.0049,
+    # on the first 6 of these problems.)
+    errors = _reprojection_errors(H_12, src12, dst12)
+    assert errors.max() < 1e-2
+    # As accurate as the SVD of A over all the problems, to one float32 ulp
+    # of the coordinates (both sit at that floor): the normal matrix's
+    # rounding (cond(A)²) is removed by refinement from per-point residuals.
+    svd = _reprojection_errors(_svd_dlt_float32(src12, dst12), src12, dst12)
+    ulp = float(np.spacing(np.float32(BIG_W)))
+    assert errors.max() <= svd.max() + ulp, (errors.max(), svd.max())
+    assert np.median(errors) <= np.median(svd) + ulp, (np.median(errors), np.median(svd))
 
 
 # --- Hard case: degenerate quads ------------------------------------------------
@@ -642,21 +688,23 @@ def test_minus_h_maps_alike_but_with_opposite_validity():
     assert all(np.all(np.isfinite(g)) for g in grad)
 
 
-def test_dlt_is_oriented_whatever_sign_the_singular_vector_has(monkeypatch):
-    # The null vector's sign is the SVD's choice. Force both signs (each trace
-    # is fresh, so it uses the patched function): each gives the same H, with
-    # the source points in front, although their raw vectors are opposite.
-    svd = jnp.linalg.svd
+def test_dlt_is_oriented_whatever_sign_the_null_vector_has(monkeypatch):
+    # The null vector's sign is the solver's choice (h₉ > 0 in the normalized
+    # frame). Force both signs (each trace is fresh, so it uses the patched
+    # function): each gives the same H, with the source points in front,
+    # although their raw vectors are opposite.
+    from jaxtex import _projective
+
+    null_vector = _projective._weighted_null_vector
     raw = {False: [], True: []}
     for flip in (False, True):
 
-        def svd_with_sign(a, flip=flip, **kwargs):
-            u, s, vt = svd(a, **kwargs)
-            vt = -vt if flip else vt
-            jax.debug.callback(lambda v, flip=flip: raw[flip].append(np.asarray(v)), vt[-1])
-            return u, s, vt
+        def with_sign(p, q, w, flip=flip):
+            h = -null_vector(p, q, w) if flip else null_vector(p, q, w)
+            jax.debug.callback(lambda v, flip=flip: raw[flip].append(np.asarray(v)), h)
+            return h
 
-        monkeypatch.setattr(jnp.linalg, "svd", svd_with_sign)
+        monkeypatch.setattr(_projective, "_weighted_null_vector", with_sign)
         fresh = jax.jit(lambda s, d: jaxtex.homography_from_points(s, d))
         for src, H_ref in [(PTS, H_TRUE), (PTS_BEHIND, H_BEHIND)]:
             H = fresh(src, np_apply(H_ref, src))
