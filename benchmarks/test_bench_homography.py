@@ -10,16 +10,18 @@ them, then timed.
 - quad → quad: `jax.vmap(jaxtex.quad_to_quad)` (closed form), kornia's batched
   `get_perspective_transform` (also a closed form), and a loop of
   `cv2.getPerspectiveTransform` (an 8×8 solve per quad).
-- points → H: `jax.vmap(jaxtex.homography_from_points)` (normalized DLT, null
-  vector from `eigh` of AᵀA), kornia's batched `find_homography_dlt` with
+- points → H: `jax.vmap(jaxtex.homography_from_points)` (normalized DLT: at
+  4 points without weights the closed form of `quad_to_quad`; else the null
+  vector from the normal matrix's moments, a gauge solve and refinement from
+  the points' residuals), kornia's batched `find_homography_dlt` with
   `solver="svd"` (the same estimator) and its default `"lu"` (h33 = 1 fixed,
   cheaper), and a loop of `cv2.findHomography(method=0)` (least squares over
   all points, then Levenberg–Marquardt refinement). Data are exact
   correspondences, so all estimators agree.
 
-Known XLA:CPU pitfall: vmapped batched linalg (`eigh`) has been seen to
-deadlock at batch ≥ 8192 (not reproduced with jaxlib 0.10.2); if this file
-hangs in the jaxtex DLT case, that is it — run it with a smaller BATCH.
+Known XLA:CPU pitfall: vmapped batched linalg (`eigh`, `solve`) has been seen
+to deadlock at batch ≥ 8192; the DLT no longer calls any (its small solves
+are unrolled arithmetic), so a hang here is a regression of that.
 """
 
 import common

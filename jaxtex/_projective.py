@@ -376,10 +376,11 @@ def hartley_normalization(points: Float[Array, "n 2"], weights: Float[Array, " n
 # (collinear or too few points), and cannot bias the result, which is the
 # fixed point of a refinement whose residuals do not involve the solve.
 GAUGE_REGULARIZATION_IN_EPS = 64
-# Newton steps on the eigenvector equation after the gauge solution; each
-# squares the relative error down to the rounding floor (one step reaches it
-# for exact data, two leave noisy data at float64's rounding; see
-# docs/performance.md, "Batched DLT").
+# Refinement steps after the gauge solution. Each shrinks the error by
+# (ρ + regularization) / λ_min(M₁₁), ρ the least-squares residual: one step
+# reaches the rounding floor for exact data, three leave noisy data (the
+# tests' 0.05 px noise) at float64's rounding, matching scikit-image's SVD to
+# 1e-11 (docs/performance.md, "Batched DLT").
 DLT_REFINEMENT_STEPS = 3
 
 
@@ -565,17 +566,32 @@ def homography_from_points(
         [ 0ᵀ      −w′ pᵀ   y′ pᵀ ]
         [ w′ pᵀ    0ᵀ     −x′ pᵀ ] h = 0,   p = (x, y, 1), p′ = (x′, y′, w′ = 1),
 
-    scaled by √weight; h is the eigenvector of AᵀA for its smallest eigenvalue,
-    computed as the last right singular vector of A (zero-padded to 9 rows,
-    so that N = 4 has a derivative too; an SVD keeps float32 accurate where
-    `eigh(AᵀA)` squares the condition number), and H = T′⁻¹ Ĥ T. The result
-    is oriented so that the source points map in front (w > 0) and
+    weighted by `weights`; h minimizes Σ weight (A h)² over unit vectors —
+    the last right singular vector of √weight · A, the eigenvector of
+    M = Aᵀ W A for its smallest eigenvalue — and H = T′⁻¹ Ĥ T. It is computed
+    without an SVD: from M's 24 distinct moments, a solve in the gauge
+    Ĥ[2, 2] = 1 (M's leading 8 × 8 block, by block elimination), then three
+    refinement steps whose residuals come from the points, not from M, so
+    that float32 keeps the SVD's accuracy where an eigensolver of M would
+    square A's condition number (docs/performance.md, "Batched DLT"). The
+    result is oriented so that the source points map in front (w > 0) and
     normalized to `H[2, 2] = ±1`. Differentiable in `src`, `dst` and
     `weights`, also at a zero weight.
 
-    Degenerate input (fewer than four points in general position, e.g. three
-    collinear among four) makes the null space of A more than one-dimensional;
-    the eigenvector is then one arbitrary member of it. Use
+    Without `weights`, four points are solved by `quad_to_quad`'s closed
+    form (the same unique homography; `orient_homography`'s vote on the four
+    points): four points with three collinear then give the zero matrix,
+    which maps nothing. With `weights` (at any N) the general path runs, so
+    that a zero weight drops its point: four points with one zero weight
+    leave a null space of dimension 3, of which some member is returned —
+    finite, mapping the three remaining points exactly.
+
+    Degenerate input for the general path (fewer than four points in general
+    position, e.g. three collinear among four) makes the null space more than
+    one-dimensional; the result is then one finite member of it (its
+    derivative is undefined). The gauge Ĥ[2, 2] = 1 is w at the weighted source centroid
+    (normalized), positive when the points lie in front; point sets whose
+    centroid maps near the horizon are ill-conditioned for it. Use
     `jaxtex.fit_homography` for a fit with a result code.
 
     **Arguments:**

@@ -906,7 +906,7 @@ def test_normalization_stays_bounded_where_h22_is_within_rounding_of_zero():
     src = np.array([[10.0, 20.0], [40.0, 15.0], [35.0, 50.0], [5.0, 45.0], [25.0, 30.0], [18.0, 8.0]])
     dst = np.asarray(jaxtex.apply_homography(true, src))
     for dtype in (jnp.float32, jnp.float64):
-        H = np.asarray(jaxtex.homography_from_points(jnp.asarray(src, dtype), jnp.asarray(dst, dtype)))
+        H = np.asarray(homography_from_points(jnp.asarray(src, dtype), jnp.asarray(dst, dtype)))
         assert np.abs(H).max() <= 1 + 1e-6, (dtype, H)
         mapped = np.asarray(jaxtex.apply_homography(H.astype(np.float64), src))
         np.testing.assert_allclose(mapped, dst, rtol=1e-3 if dtype == jnp.float32 else 1e-9)
