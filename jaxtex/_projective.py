@@ -422,48 +422,53 @@ def _normal_product(p, q, w, h):
     """
     P, xq, yq = _point_columns(p, q)
     a, b, c = (sum(h[3 * i + j] * P[j] for j in range(3)) for i in range(3))
-    rx, ry = yq * c - b, a - xq * c
+    # The barrier keeps XLA from factoring h out of the sums below, which
+    # turns them back into M h (nearly collinear points in float64 then
+    # stalled at 1e-7 where the residuals reach 1e-11).
+    rx, ry = jax.lax.optimization_barrier((yq * c - b, a - xq * c))
     coefficients = (w * ry, -w * rx, w * (yq * rx - xq * ry))
     g = jnp.stack([jnp.sum(k * P[j]) for k in coefficients for j in range(3)])
     return g, jnp.sum(w * (rx * rx + ry * ry))
 
 
-def _sym_inverse3(A):
-    """A⁻¹ for a symmetric 3 × 3 A, by the adjugate (its cofactors); zero where singular."""
-    cof = jnp.cross(jnp.roll(A, -1, axis=0), jnp.roll(A, -2, axis=0))
-    return cof * safe_divide(1.0, jnp.sum(A[0] * cof[0]))
+def _normal_matrix(moments):
+    """M (9 × 9) from its blocks (see above)."""
+    S, Bx, By, C = (moments[..., k] for k in range(4))
+    zero = jnp.zeros_like(S)
+    return jnp.block([[S, zero, -Bx], [zero, S, -By], [-Bx, -By, C]])
 
 
 def _gauge_factor(moments):
-    """Solves with K = M₁₁ + regularization, M₁₁ the leading 8 × 8 block of M, prepared once.
+    """The Cholesky factor L of K = M₁₁ + reg·I, M₁₁ the leading 8 × 8 block of M, and reg.
 
-    Block elimination: for K d = e with d = (d₁, d₂, d₃), d₃ of length 2 and
-    B′ = B[:, :2], d₁ = S⁻¹ (e₁ + Bx′ d₃), d₂ = S⁻¹ (e₂ + By′ d₃), and
-    R′ d₃ = e₃ + Bx′ᵀ S⁻¹ e₁ + By′ᵀ S⁻¹ e₂, with the Schur complement
-    R′ = C′ − Bx′ᵀ S⁻¹ Bx′ − By′ᵀ S⁻¹ By′ (S and C′ regularized by
-    `GAUGE_REGULARIZATION_IN_EPS` ε of their traces). Returns the pieces and
-    the two regularizations.
+    Unrolled by columns (no LAPACK call under vmap), and stable without
+    pivoting as K is positive definite: the computed L is exact for K plus a
+    perturbation of ε‖K‖, whatever K's conditioning (an elimination by the
+    explicit inverse of the 3 × 3 block S was not: nearly collinear points
+    stalled the refinement at 1e-7). reg is `GAUGE_REGULARIZATION_IN_EPS` ε
+    of K's trace; a pivot that rounding takes below it is raised to it.
     """
-    S, Bx, By, C = (moments[..., k] for k in range(4))
-    eps = GAUGE_REGULARIZATION_IN_EPS * jnp.finfo(S.dtype).eps
-    reg_s, reg_c = eps * jnp.trace(S), eps * jnp.trace(C)
-    S_inv = _sym_inverse3(S + reg_s * jnp.eye(3, dtype=S.dtype))
-    B = jnp.concatenate([Bx[:, :2], By[:, :2]], axis=1)
-    X = _mm(S_inv, B)  # S⁻¹ [Bx′ By′]
-    BtX = jnp.sum(B[:, :, None] * X[:, None, :], axis=0)
-    R = C[:2, :2] + reg_c * jnp.eye(2, dtype=S.dtype) - BtX[:2, :2] - BtX[2:, 2:]
-    inv_det = safe_divide(1.0, R[0, 0] * R[1, 1] - R[0, 1] * R[1, 0])
-    R_inv = jnp.stack([jnp.stack([R[1, 1], -R[0, 1]]), jnp.stack([-R[1, 0], R[0, 0]])]) * inv_det
-    return (S_inv, B, X, R_inv), (reg_s, reg_c)
+    M11 = _normal_matrix(moments)[:8, :8]
+    reg = GAUGE_REGULARIZATION_IN_EPS * jnp.finfo(M11.dtype).eps * jnp.trace(M11)
+    K = M11
+    below = jnp.arange(8)
+    columns = []
+    for j in range(8):
+        c = K[:, j] - sum(col * col[j] for col in columns) if columns else K[:, j]
+        pivot = jnp.maximum(c[j], reg)
+        columns.append(jnp.where(below >= j, c, 0) * safe_divide(1.0, jnp.sqrt(pivot), where=pivot > 0))
+    return jnp.stack(columns, axis=1), reg
 
 
-def _gauge_solve(factor, e):
-    """K⁻¹ e for e of shape `(8,)` (see `_gauge_factor`)."""
-    S_inv, B, X, R_inv = factor
-    U = _mm(S_inv, jnp.stack([e[0:3], e[3:6]], axis=1))  # (S⁻¹ e₁, S⁻¹ e₂) as columns
-    rhs = e[6:8] + jnp.sum(B[:, :2] * U[:, 0:1], axis=0) + jnp.sum(B[:, 2:] * U[:, 1:2], axis=0)
-    d3 = _mv(R_inv, rhs)
-    return jnp.concatenate([U[:, 0] + _mv(X[:, :2], d3), U[:, 1] + _mv(X[:, 2:], d3), d3])
+def _gauge_solve(L, e):
+    """K⁻¹ e = L⁻ᵀ L⁻¹ e for e of shape `(8,)`, by substitution on scalars."""
+    y = []
+    for i in range(8):
+        y.append((e[i] - sum(L[i, k] * y[k] for k in range(i))) / L[i, i])
+    x = [None] * 8
+    for i in reversed(range(8)):
+        x[i] = (y[i] - sum(L[k, i] * x[k] for k in range(i + 1, 8))) / L[i, i]
+    return jnp.stack(x)
 
 
 def _gauge_null_vector(p, q, w):
@@ -477,7 +482,7 @@ def _gauge_null_vector(p, q, w):
     error shrinks by (ρ + regularization) / λ_min(M₁₁) per step.
     """
     moments = _moments(p, q, w)
-    factor, regs = _gauge_factor(moments)
+    factor, reg = _gauge_factor(moments)
     Bx, By, C = moments[:, 2, 1], moments[:, 2, 2], moments[:2, 2, 3]
     one = jnp.ones((1,), p.dtype)
 
@@ -488,7 +493,7 @@ def _gauge_null_vector(p, q, w):
 
     # A loop, not unrolled: its body compiles once.
     z = jax.lax.fori_loop(0, DLT_REFINEMENT_STEPS, step, _gauge_solve(factor, jnp.concatenate([Bx, By, -C])))
-    return jnp.concatenate([z, one]), factor, regs
+    return jnp.concatenate([z, one]), factor, reg
 
 
 @jax.custom_jvp
@@ -510,12 +515,12 @@ def _weighted_null_vector_jvp(primals, tangents):
     # at fixed h: written in the weights themselves, finite at a zero weight.
     # Undefined where the null space has dimension > 1, as h is.
     p, q, w = primals
-    u, factor, (reg_s, reg_c) = _gauge_null_vector(p, q, w)
+    u, factor, reg = _gauge_null_vector(p, q, w)
     norm = jnp.sqrt(jnp.sum(u * u))
     h = u / norm
     (_, lam), (dg, _) = jax.jvp(lambda p, q, w: _normal_product(p, q, w, h), primals, tangents)
     rhs = jnp.sum(h * dg) * u[:8] - norm * dg[:8]
-    shift = jnp.concatenate([jnp.full((6,), lam + reg_s), jnp.full((2,), lam + reg_c)])
+    shift = lam + reg
     du = jax.lax.fori_loop(0, DLT_REFINEMENT_STEPS, lambda _, du: _gauge_solve(factor, rhs + shift * du),
                            _gauge_solve(factor, rhs))  # fmt: skip
     du = jnp.concatenate([du, jnp.zeros((1,), du.dtype)])
