@@ -362,35 +362,27 @@ def hartley_normalization(points: Float[Array, "n 2"], weights: Float[Array, " n
 #         [ 0    S   −By ]     By = Σ w y′ p pᵀ,       C  = Σ w (x′² + y′²) p pᵀ,
 #         [ −Bx −By   C  ],
 #
-# 24 sums over the points (`_moments`). Everything below is scalar
-# arithmetic on those sums, unrolled: under vmap it is elementwise over the
-# batch, where a batched SVD, eigh or LU ran one small LAPACK call per problem
-# (and vmapped batched solves have deadlocked XLA:CPU at batch ≥ 8192).
-# Solves with M are only ever needed in the gauge h₉ = 1 (the normalized H[2, 2],
+# 24 sums over the points (`_moments`). Everything below is small unrolled
+# arithmetic on those sums: under vmap it is elementwise over the batch,
+# where a batched SVD, eigh or LU ran one small LAPACK call per problem (and
+# vmapped batched solves have deadlocked XLA:CPU at batch ≥ 8192). Solves
+# with M are only ever needed in the gauge h₉ = 1 (the normalized H[2, 2],
 # proportional to w at the source centroid: positive when the points lie in
-# front), i.e. with M's leading 8 × 8 block M₁₁, which block elimination by S
-# reduces to a 3 × 3 and a 2 × 2 solve (`_gauge_solve`).
+# front), i.e. with M's leading 8 × 8 block M₁₁, by its Cholesky factor
+# (`_gauge_factor`, `_gauge_solve`).
 
-# Regularization of the gauge solves, in ε of the dtype times the block's
-# trace: it keeps them finite where S or the reduced 2 × 2 is singular
-# (collinear or too few points), and cannot bias the result, which is the
-# fixed point of a refinement whose residuals do not involve the solve.
-GAUGE_REGULARIZATION_IN_EPS = 64
-# Refinement steps after the gauge solution. Each shrinks the error by
-# (ρ + regularization) / λ_min(M₁₁), ρ the least-squares residual: one step
+# The shift of M₁₁ in the gauge solves (and their pivot floor), in ε of the
+# dtype times trace(M₁₁): it keeps them finite and the refinement's steps
+# bounded where M₁₁ is singular (collinear or too few points), and cannot
+# bias the result, the fixed point of a refinement whose residuals do not
+# involve the solve; it only slows it by reg / λ_min(M₁₁) per step.
+GAUGE_REGULARIZATION_IN_EPS = 1
+# Refinement steps after the gauge solution. Each shrinks the error by about
+# ρ / λ_min(M₁₁) + ε cond(M₁₁), ρ the least-squares residual: one step
 # reaches the rounding floor for exact data, three leave noisy data (the
 # tests' 0.05 px noise) at float64's rounding, matching scikit-image's SVD to
 # 1e-11 (docs/performance.md, "Batched DLT").
 DLT_REFINEMENT_STEPS = 3
-
-
-def _mv(A, x):
-    """A x for a small matrix, as a product and a sum (elementwise under vmap: no batched dot)."""
-    return jnp.sum(A * x[None, :], axis=1)
-
-
-def _mm(A, B):
-    return jnp.sum(A[:, :, None] * B[None, :, :], axis=1)
 
 
 def _point_columns(p, q):
@@ -446,11 +438,12 @@ def _gauge_factor(moments):
     perturbation of ε‖K‖, whatever K's conditioning (an elimination by the
     explicit inverse of the 3 × 3 block S was not: nearly collinear points
     stalled the refinement at 1e-7). reg is `GAUGE_REGULARIZATION_IN_EPS` ε
-    of K's trace; a pivot that rounding takes below it is raised to it.
+    of trace(M₁₁); a pivot that rounding takes below it is raised to it, and a
+    zero pivot (no weight at all) gives zero rows.
     """
     M11 = _normal_matrix(moments)[:8, :8]
     reg = GAUGE_REGULARIZATION_IN_EPS * jnp.finfo(M11.dtype).eps * jnp.trace(M11)
-    K = M11
+    K = M11 + reg * jnp.eye(8, dtype=M11.dtype)
     below = jnp.arange(8)
     columns = []
     for j in range(8):
@@ -464,22 +457,22 @@ def _gauge_solve(L, e):
     """K⁻¹ e = L⁻ᵀ L⁻¹ e for e of shape `(8,)`, by substitution on scalars."""
     y = []
     for i in range(8):
-        y.append((e[i] - sum(L[i, k] * y[k] for k in range(i))) / L[i, i])
+        y.append(safe_divide(e[i] - sum(L[i, k] * y[k] for k in range(i)), L[i, i]))
     x = [None] * 8
     for i in reversed(range(8)):
-        x[i] = (y[i] - sum(L[k, i] * x[k] for k in range(i + 1, 8))) / L[i, i]
+        x[i] = safe_divide(y[i] - sum(L[k, i] * x[k] for k in range(i + 1, 8)), L[i, i])
     return jnp.stack(x)
 
 
 def _gauge_null_vector(p, q, w):
-    """The null vector of M in the gauge h₉ = 1, and K's factor and regularizations.
+    """The null vector of M in the gauge h₉ = 1, the Cholesky factor of K = M₁₁, and its pivot floor.
 
     Start: the minimizer of hᵀ M h with h₉ = 1 fixed (what kornia's "lu"
     solver computes), K z = −m₁₂, m₁₂ the first 8 entries of M's last
     column. Then refinement steps h ← h − K⁻¹ ((M − ρ) h)₁..₈ (h₉ = 1 kept), ρ
     the Rayleigh quotient, whose fixed point is the eigenvector of the
     smallest eigenvalue — the SVD's null vector, on noisy data too; the
-    error shrinks by (ρ + regularization) / λ_min(M₁₁) per step.
+    error shrinks by about ρ / λ_min(M₁₁) + ε cond(M₁₁) per step.
     """
     moments = _moments(p, q, w)
     factor, reg = _gauge_factor(moments)
@@ -510,8 +503,8 @@ def _weighted_null_vector_jvp(primals, tangents):
     # The eigenvector derivative of the symmetric M (Magnus & Neudecker,
     # *Matrix Differential Calculus*, ch. 8), in the gauge u = h / h₉:
     # (M₁₁ − λ) du = dλ u − (dM u)₁..₈ with du₉ = 0 and dλ = hᵀ dM h, then
-    # dh = h₉ (du − h (hᵀ du)). The solve is by K: du ← K⁻¹ (rhs + (λ + reg) du),
-    # the fixed point of M₁₁ − λ. dM h is the derivative of `_normal_product`
+    # dh = h₉ (du − h (hᵀ du)). The solve is by K = M₁₁ + reg: du ← K⁻¹ (rhs + (λ + reg) du),
+    # whose fixed point solves with M₁₁ − λ. dM h is the derivative of `_normal_product`
     # at fixed h: written in the weights themselves, finite at a zero weight.
     # Undefined where the null space has dimension > 1, as h is.
     p, q, w = primals
@@ -575,7 +568,7 @@ def homography_from_points(
     the last right singular vector of √weight · A, the eigenvector of
     M = Aᵀ W A for its smallest eigenvalue — and H = T′⁻¹ Ĥ T. It is computed
     without an SVD: from M's 24 distinct moments, a solve in the gauge
-    Ĥ[2, 2] = 1 (M's leading 8 × 8 block, by block elimination), then three
+    Ĥ[2, 2] = 1 (M's leading 8 × 8 block, by an unrolled Cholesky), then three
     refinement steps whose residuals come from the points, not from M, so
     that float32 keeps the SVD's accuracy where an eigensolver of M would
     square A's condition number (docs/performance.md, "Batched DLT"). The
