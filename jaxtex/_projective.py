@@ -352,50 +352,172 @@ def hartley_normalization(points: Float[Array, "n 2"], weights: Float[Array, " n
     )
 
 
-def _smallest_singular(rows, weights):
-    """SVD of `√weights · rows`, padded with zero rows to at least as many rows as columns.
+# The DLT's null vector, without an SVD.
+#
+# With p = (x, y, 1) a normalized source point and (x′, y′) its normalized
+# destination, the two rows of A are [0ᵀ, −pᵀ, y′pᵀ] and [pᵀ, 0ᵀ, −x′pᵀ], so
+# the 9 × 9 normal matrix M = Aᵀ W A has four distinct 3 × 3 blocks,
+#
+#     M = [ S    0   −Bx ]     S  = Σ w p pᵀ,          Bx = Σ w x′ p pᵀ,
+#         [ 0    S   −By ]     By = Σ w y′ p pᵀ,       C  = Σ w (x′² + y′²) p pᵀ,
+#         [ −Bx −By   C  ],
+#
+# 24 sums over the points (`_moments`). Everything below is small unrolled
+# arithmetic on those sums: under vmap it is elementwise over the batch,
+# where a batched SVD, eigh or LU ran one small LAPACK call per problem (and
+# vmapped batched solves have deadlocked XLA:CPU at batch ≥ 8192). Solves
+# with M are only ever needed in the gauge h₉ = 1 (the normalized H[2, 2],
+# proportional to w at the source centroid: positive when the points lie in
+# front), i.e. with M's leading 8 × 8 block M₁₁, by its Cholesky factor
+# (`_gauge_factor`, `_gauge_solve`).
 
-    A zero row changes neither AᵀA nor the right singular vectors, and lets
-    `full_matrices=False` (which has a derivative rule) return all of them,
-    the null vector of the 8 × 9 system of N = 4 included.
+# The shift of M₁₁ in the gauge solves (and their pivot floor), in ε of the
+# dtype times trace(M₁₁): it keeps them finite and the refinement's steps
+# bounded where M₁₁ is singular (collinear or too few points), and cannot
+# bias the result, the fixed point of a refinement whose residuals do not
+# involve the solve; it only slows it by reg / λ_min(M₁₁) per step.
+GAUGE_REGULARIZATION_IN_EPS = 1
+# Refinement steps after the gauge solution. Each shrinks the error by about
+# ρ / λ_min(M₁₁) + ε cond(M₁₁), ρ the least-squares residual: one step
+# reaches the rounding floor for exact data, three leave noisy data (the
+# tests' 0.05 px noise) at float64's rounding, matching scikit-image's SVD to
+# 1e-11 (docs/performance.md, "Batched DLT").
+DLT_REFINEMENT_STEPS = 3
+
+
+def _point_columns(p, q):
+    one = jnp.ones_like(p[:, 0])
+    return (p[:, 0], p[:, 1], one), q[:, 0], q[:, 1]
+
+
+def _moments(p, q, w):
+    """S, Bx, By, C (see above), stacked on the last axis: `(3, 3, 4)`.
+
+    Sums of per-point scalars, one sum per distinct entry: under vmap they
+    fuse into loops over the points, where a stacked `(n, 3, 3, 4)` product
+    ran 8× slower at 10,000 problems.
     """
-    A = jnp.sqrt(weights)[:, None] * rows
-    if A.shape[0] < A.shape[1]:
-        A = jnp.concatenate([A, jnp.zeros((A.shape[1] - A.shape[0], A.shape[1]), A.dtype)])
-    _, s, vt = jnp.linalg.svd(A, full_matrices=False)
-    return s, vt
+    P, xq, yq = _point_columns(p, q)
+    factors = (w, w * xq, w * yq, w * (xq * xq + yq * yq))
+    pairs = [(a, b) for a in range(3) for b in range(a, 3)]
+    upper = {(a, b, k): jnp.sum(f * P[a] * P[b]) for k, f in enumerate(factors) for a, b in pairs}
+    entries = [upper[min(a, b), max(a, b), k] for a in range(3) for b in range(3) for k in range(4)]
+    return jnp.stack(entries).reshape(3, 3, 4)
+
+
+def _normal_product(p, q, w, h):
+    """`(Aᵀ W A h, Σ w (A h)²)` from the per-point residuals A h, for h of shape `(9,)`.
+
+    Never through M: the residuals' rounding is a small perturbation of A
+    (backward stable), so a fixed point of the refinement is as accurate as
+    the SVD of A, where rounding in M (any product M h) costs cond(A)².
+    """
+    P, xq, yq = _point_columns(p, q)
+    a, b, c = (sum(h[3 * i + j] * P[j] for j in range(3)) for i in range(3))
+    # The barrier keeps XLA from factoring h out of the sums below, which
+    # turns them back into M h (nearly collinear points in float64 then
+    # stalled at 1e-7 where the residuals reach 1e-11).
+    rx, ry = jax.lax.optimization_barrier((yq * c - b, a - xq * c))
+    coefficients = (w * ry, -w * rx, w * (yq * rx - xq * ry))
+    g = jnp.stack([jnp.sum(k * P[j]) for k in coefficients for j in range(3)])
+    return g, jnp.sum(w * (rx * rx + ry * ry))
+
+
+def _normal_matrix(moments):
+    """M (9 × 9) from its blocks (see above)."""
+    S, Bx, By, C = (moments[..., k] for k in range(4))
+    zero = jnp.zeros_like(S)
+    return jnp.block([[S, zero, -Bx], [zero, S, -By], [-Bx, -By, C]])
+
+
+def _gauge_factor(moments):
+    """The Cholesky factor L of K = M₁₁ + reg·I, M₁₁ the leading 8 × 8 block of M, and reg.
+
+    Unrolled by columns (no LAPACK call under vmap), and stable without
+    pivoting as K is positive definite: the computed L is exact for K plus a
+    perturbation of ε‖K‖, whatever K's conditioning (an elimination by the
+    explicit inverse of the 3 × 3 block S was not: nearly collinear points
+    stalled the refinement at 1e-7). reg is `GAUGE_REGULARIZATION_IN_EPS` ε
+    of trace(M₁₁); a pivot that rounding takes below it is raised to it, and a
+    zero pivot (no weight at all) gives zero rows.
+    """
+    M11 = _normal_matrix(moments)[:8, :8]
+    reg = GAUGE_REGULARIZATION_IN_EPS * jnp.finfo(M11.dtype).eps * jnp.trace(M11)
+    K = M11 + reg * jnp.eye(8, dtype=M11.dtype)
+    below = jnp.arange(8)
+    columns = []
+    for j in range(8):
+        c = K[:, j] - sum(col * col[j] for col in columns) if columns else K[:, j]
+        pivot = jnp.maximum(c[j], reg)
+        columns.append(jnp.where(below >= j, c, 0) * safe_divide(1.0, jnp.sqrt(pivot), where=pivot > 0))
+    return jnp.stack(columns, axis=1), reg
+
+
+def _gauge_solve(L, e):
+    """K⁻¹ e = L⁻ᵀ L⁻¹ e for e of shape `(8,)`, by substitution on scalars."""
+    y = []
+    for i in range(8):
+        y.append(safe_divide(e[i] - sum(L[i, k] * y[k] for k in range(i)), L[i, i]))
+    x = [None] * 8
+    for i in reversed(range(8)):
+        x[i] = safe_divide(y[i] - sum(L[k, i] * x[k] for k in range(i + 1, 8)), L[i, i])
+    return jnp.stack(x)
+
+
+def _gauge_null_vector(p, q, w):
+    """The null vector of M in the gauge h₉ = 1, the Cholesky factor of K = M₁₁, and its pivot floor.
+
+    Start: the minimizer of hᵀ M h with h₉ = 1 fixed (what kornia's "lu"
+    solver computes), K z = −m₁₂, m₁₂ the first 8 entries of M's last
+    column. Then refinement steps h ← h − K⁻¹ ((M − ρ) h)₁..₈ (h₉ = 1 kept), ρ
+    the Rayleigh quotient, whose fixed point is the eigenvector of the
+    smallest eigenvalue — the SVD's null vector, on noisy data too; the
+    error shrinks by about ρ / λ_min(M₁₁) + ε cond(M₁₁) per step.
+    """
+    moments = _moments(p, q, w)
+    factor, reg = _gauge_factor(moments)
+    Bx, By, C = moments[:, 2, 1], moments[:, 2, 2], moments[:2, 2, 3]
+    one = jnp.ones((1,), p.dtype)
+
+    def step(_, z):
+        h = jnp.concatenate([z, one])
+        g, r2 = _normal_product(p, q, w, h)
+        return z - _gauge_solve(factor, g[:8] - safe_divide(r2, jnp.sum(h * h)) * z)
+
+    # A loop, not unrolled: its body compiles once.
+    z = jax.lax.fori_loop(0, DLT_REFINEMENT_STEPS, step, _gauge_solve(factor, jnp.concatenate([Bx, By, -C])))
+    return jnp.concatenate([z, one]), factor, reg
 
 
 @jax.custom_jvp
-def _weighted_null_vector(rows, weights):
-    """The unit h minimizing `Σ_k weights_k (rows_k · h)²`, up to sign: the
-    eigenvector of `M = rowsᵀ diag(weights) rows` for its smallest eigenvalue.
-
-    Computed as the last right singular vector of `√weights · rows`: the
-    SVD's error grows with cond(A), `eigh(M)`'s with cond(A)². In float32
-    at pixel coordinates of 10⁴ that halves the reprojection error (about
-    0.005 px where `eigh` gave up to 0.012 px, past the 0.01 px asked for;
-    `tests/test_projective.py::test_large_coordinates_in_float32`).
+def _weighted_null_vector(p, q, w):
+    """The unit h minimizing `Σ_k w_k (A_k h)²` (A's rows from the normalized
+    points p → q), with h₉ > 0: M's eigenvector for its smallest eigenvalue.
     """
-    return _smallest_singular(rows, weights)[1][-1]
+    h = _gauge_null_vector(p, q, w)[0]
+    return h / jnp.sqrt(jnp.sum(h * h))
 
 
 @_weighted_null_vector.defjvp
 def _weighted_null_vector_jvp(primals, tangents):
     # The eigenvector derivative of the symmetric M (Magnus & Neudecker,
-    # *Matrix Differential Calculus*, ch. 8): dh = Σ_{j≠min} v_j (v_jᵀ dM h) / (λ_min − λ_j),
-    # λ = s², with dM written in the weights themselves rather than in
-    # √weights, whose derivative is infinite at a zero weight. Undefined (a
-    # division by zero) where the null space has dimension > 1, as h is.
-    rows, weights = primals
-    drows, dweights = tangents
-    s, vt = _smallest_singular(rows, weights)
-    h = vt[-1]
-    r, dr = rows @ h, drows @ h
-    dM_h = drows.T @ (weights * r) + rows.T @ (weights * dr) + rows.T @ (dweights * r)
-    lam = s * s
-    others = vt[:-1]
-    return h, others.T @ ((others @ dM_h) / (lam[-1] - lam[:-1]))
+    # *Matrix Differential Calculus*, ch. 8), in the gauge u = h / h₉:
+    # (M₁₁ − λ) du = dλ u − (dM u)₁..₈ with du₉ = 0 and dλ = hᵀ dM h, then
+    # dh = h₉ (du − h (hᵀ du)). The solve is by K = M₁₁ + reg: du ← K⁻¹ (rhs + (λ + reg) du),
+    # whose fixed point solves with M₁₁ − λ. dM h is the derivative of `_normal_product`
+    # at fixed h: written in the weights themselves, finite at a zero weight.
+    # Undefined where the null space has dimension > 1, as h is.
+    p, q, w = primals
+    u, factor, reg = _gauge_null_vector(p, q, w)
+    norm = jnp.sqrt(jnp.sum(u * u))
+    h = u / norm
+    (_, lam), (dg, _) = jax.jvp(lambda p, q, w: _normal_product(p, q, w, h), primals, tangents)
+    rhs = jnp.sum(h * dg) * u[:8] - norm * dg[:8]
+    shift = lam + reg
+    du = jax.lax.fori_loop(0, DLT_REFINEMENT_STEPS, lambda _, du: _gauge_solve(factor, rhs + shift * du),
+                           _gauge_solve(factor, rhs))  # fmt: skip
+    du = jnp.concatenate([du, jnp.zeros((1,), du.dtype)])
+    return h, (du - h * jnp.sum(h * du)) / norm
 
 
 def check_correspondences(src, dst) -> tuple[Array, Array]:
@@ -410,6 +532,20 @@ def check_correspondences(src, dst) -> tuple[Array, Array]:
         raise ValueError(f"a homography needs N >= 4 correspondences, got N = {src.shape[0]}.")
     float_dtype(src=src, dst=dst)
     return src, dst
+
+
+def _four_point_homography(src, dst):
+    """`homography_from_points` of four correspondences: `quad_to_quad`'s closed form, oriented.
+
+    Four points in general position determine H, so the DLT's least squares
+    has nothing to average; the closed form is its exact solution, 100× faster
+    batched (docs/performance.md, "Batched DLT"), and as accurate in float32.
+    The orientation vote of `orient_homography` is taken on the rows of
+    scalars, before the one normalization (a stacked H cost 3× the closed form).
+    """
+    H = _matmul(_heckbert(dst), _oriented_adjugate(_heckbert(src)))
+    votes = sum(jnp.sign(H[2][0] * x + H[2][1] * y + H[2][2]) for x, y in _rows_of_quad(src))
+    return _normalized(_scaled(H, jnp.where(votes < 0, -1, 1).astype(src.dtype)))
 
 
 def homography_from_points(
@@ -428,17 +564,32 @@ def homography_from_points(
         [ 0ᵀ      −w′ pᵀ   y′ pᵀ ]
         [ w′ pᵀ    0ᵀ     −x′ pᵀ ] h = 0,   p = (x, y, 1), p′ = (x′, y′, w′ = 1),
 
-    scaled by √weight; h is the eigenvector of AᵀA for its smallest eigenvalue,
-    computed as the last right singular vector of A (zero-padded to 9 rows,
-    so that N = 4 has a derivative too; an SVD keeps float32 accurate where
-    `eigh(AᵀA)` squares the condition number), and H = T′⁻¹ Ĥ T. The result
-    is oriented so that the source points map in front (w > 0) and
+    weighted by `weights`; h minimizes Σ weight (A h)² over unit vectors —
+    the last right singular vector of √weight · A, the eigenvector of
+    M = Aᵀ W A for its smallest eigenvalue — and H = T′⁻¹ Ĥ T. It is computed
+    without an SVD: from M's 24 distinct moments, a solve in the gauge
+    Ĥ[2, 2] = 1 (M's leading 8 × 8 block, by an unrolled Cholesky), then three
+    refinement steps whose residuals come from the points, not from M, so
+    that float32 keeps the SVD's accuracy where an eigensolver of M would
+    square A's condition number (docs/performance.md, "Batched DLT"). The
+    result is oriented so that the source points map in front (w > 0) and
     normalized to `H[2, 2] = ±1`. Differentiable in `src`, `dst` and
     `weights`, also at a zero weight.
 
-    Degenerate input (fewer than four points in general position, e.g. three
-    collinear among four) makes the null space of A more than one-dimensional;
-    the eigenvector is then one arbitrary member of it. Use
+    Without `weights`, four points are solved by `quad_to_quad`'s closed
+    form (the same unique homography; `orient_homography`'s vote on the four
+    points): four points with three collinear then give the zero matrix,
+    which maps nothing. With `weights` (at any N) the general path runs, so
+    that a zero weight drops its point: four points with one zero weight
+    leave a null space of dimension 3, of which some member is returned —
+    finite, mapping the three remaining points exactly.
+
+    Degenerate input for the general path (fewer than four points in general
+    position, e.g. three collinear among four) makes the null space more than
+    one-dimensional; the result is then one finite member of it (its
+    derivative is undefined). The gauge Ĥ[2, 2] = 1 is w at the weighted source centroid
+    (normalized), positive when the points lie in front; point sets whose
+    centroid maps near the horizon are ill-conditioned for it. Use
     `jaxtex.fit_homography` for a fit with a result code.
 
     **Arguments:**
@@ -449,6 +600,8 @@ def homography_from_points(
     n = src.shape[0]
     dtype = float_dtype(src=src, dst=dst, **({} if weights is None else {"weights": weights}))
     src, dst = src.astype(dtype), dst.astype(dtype)
+    if weights is None and n == 4:
+        return _four_point_homography(src, dst)
     if weights is None:
         weights = jnp.ones((n,), dtype)
     else:
@@ -456,16 +609,9 @@ def homography_from_points(
         check_shape("weights", weights, (n,))
     T_src = hartley_normalization(src, weights)
     T_dst = hartley_normalization(dst, weights)
-    p = apply_homography(T_src, src)
-    q = apply_homography(T_dst, dst)
-    ph = jnp.concatenate([p, jnp.ones((n, 1), dtype)], axis=1)
-    zeros = jnp.zeros_like(ph)
-    rows_x = jnp.concatenate([zeros, -ph, q[:, 1:2] * ph], axis=1)
-    rows_y = jnp.concatenate([ph, zeros, -q[:, 0:1] * ph], axis=1)
-    rows = jnp.concatenate([rows_x, rows_y], axis=0)
-    h = _weighted_null_vector(rows, jnp.concatenate([weights, weights]))
-    H_normalized = h.reshape(3, 3)
-    H = invert_homography(T_dst) @ H_normalized @ T_src
+    h = _weighted_null_vector(apply_homography(T_src, src), apply_homography(T_dst, dst), weights)
+    H = _matmul(_matmul(_oriented_adjugate(_rows(T_dst)), _rows(h.reshape(3, 3))), _rows(T_src))
+    H = _flat(H).reshape(3, 3)
     return orient_homography(H, src, weights=weights)
 
 
