@@ -21,6 +21,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import as_shaped, check_shape, float_dtype, over_points
+from ._compile import compile_once
 from ._numerics import safe_divide, safe_sqrt
 
 # `quad_is_valid`'s default tolerance on the sine of a turn, in units of ε:
@@ -548,6 +549,7 @@ def _four_point_homography(src, dst):
     return _normalized(_scaled(H, jnp.where(votes < 0, -1, 1).astype(src.dtype)))
 
 
+@compile_once()
 def homography_from_points(
     src: Float[ArrayLike, "n 2"],
     dst: Float[ArrayLike, "n 2"],

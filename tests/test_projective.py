@@ -691,8 +691,9 @@ def test_minus_h_maps_alike_but_with_opposite_validity():
 def test_dlt_is_oriented_whatever_sign_the_null_vector_has(monkeypatch):
     # The null vector's sign is the solver's choice (h₉ > 0 in the normalized
     # frame). Force both signs (each trace is fresh, so it uses the patched
-    # function): each gives the same H, with the source points in front,
-    # although their raw vectors are opposite.
+    # function: the undecorated DLT, which `compile_once` would cache): each
+    # gives the same H, with the source points in front, although their raw
+    # vectors are opposite.
     from jaxtex import _projective
 
     null_vector = _projective._weighted_null_vector
@@ -705,7 +706,7 @@ def test_dlt_is_oriented_whatever_sign_the_null_vector_has(monkeypatch):
             return h
 
         monkeypatch.setattr(_projective, "_weighted_null_vector", with_sign)
-        fresh = jax.jit(lambda s, d: jaxtex.homography_from_points(s, d))
+        fresh = jax.jit(lambda s, d: jaxtex.homography_from_points.__wrapped__(s, d))
         for src, H_ref in [(PTS, H_TRUE), (PTS_BEHIND, H_BEHIND)]:
             H = fresh(src, np_apply(H_ref, src))
             np.testing.assert_allclose(H, H_ref, atol=1e-11)
