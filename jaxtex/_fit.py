@@ -46,7 +46,7 @@ from ._projective import (
     apply_homography,
     check_correspondences,
     hartley_normalization,
-    homography_from_points,
+    homography_by_svd,
     invert_homography,
     orient_homography,
     quad_to_quad,
@@ -150,7 +150,7 @@ def msac_start(p, q, weights, key, max_hypotheses, threshold2, confidence):
         _, drawn, _, _, best_inliers = state
         return (drawn < max_hypotheses) & (drawn < hypotheses_needed(best_inliers, num_points, confidence))
 
-    dlt = homography_from_points(p, q, weights=weights)
+    dlt = homography_by_svd(p, q, weights=weights)
     state = (jnp.int32(0), jnp.int32(0), dlt, *_msac_score(dlt, p, q, weights, threshold2))
     _, drawn, best, _, _ = jax.lax.while_loop(more, draw, state)
     return best, jnp.minimum(drawn, max_hypotheses)
@@ -288,7 +288,7 @@ def _start(data: _Correspondences, frame: _Normalized, *, robust, key, num_hypot
     if data.init is not None:
         chart = HomographyChart.at(data.init, frame.T_src, frame.T_dst)
     elif robust is None:
-        G0 = homography_from_points(frame.p, frame.q, weights=data.weights)
+        G0 = homography_by_svd(frame.p, frame.q, weights=data.weights)
         chart = HomographyChart.at_normalized(G0, frame.T_src, frame.T_dst)
     else:
         key = jax.random.key(0) if key is None else key

@@ -638,4 +638,88 @@ def homography_jacobian(
     return over_points(one, points)
 
 
+def _smallest_singular(rows, weights):
+    """SVD of `√weights · rows`, padded with zero rows to at least as many rows as columns.
 
+    A zero row changes neither AᵀA nor the right singular vectors, and lets
+    `full_matrices=False` (which has a derivative rule) return all of them,
+    the null vector of the 8 × 9 system of N = 4 included.
+    """
+    A = jnp.sqrt(weights)[:, None] * rows
+    if A.shape[0] < A.shape[1]:
+        A = jnp.concatenate([A, jnp.zeros((A.shape[1] - A.shape[0], A.shape[1]), A.dtype)])
+    _, s, vt = jnp.linalg.svd(A, full_matrices=False)
+    return s, vt
+
+
+@jax.custom_jvp
+def _svd_null_vector(rows, weights):
+    """The unit h minimizing `Σ_k weights_k (rows_k · h)²`, up to sign: the
+    eigenvector of `M = rowsᵀ diag(weights) rows` for its smallest eigenvalue.
+
+    Computed as the last right singular vector of `√weights · rows`: the
+    SVD's error grows with cond(A), `eigh(M)`'s with cond(A)². In float32
+    at pixel coordinates of 10⁴ that halves the reprojection error (about
+    0.005 px where `eigh` gave up to 0.012 px, past the 0.01 px asked for;
+    tests/test_projective.py checks `homography_by_svd` at 10⁴ px).
+    """
+    return _smallest_singular(rows, weights)[1][-1]
+
+
+@_svd_null_vector.defjvp
+def _svd_null_vector_jvp(primals, tangents):
+    # The eigenvector derivative of the symmetric M (Magnus & Neudecker,
+    # *Matrix Differential Calculus*, ch. 8): dh = Σ_{j≠min} v_j (v_jᵀ dM h) / (λ_min − λ_j),
+    # λ = s², with dM written in the weights themselves rather than in
+    # √weights, whose derivative is infinite at a zero weight. Undefined (a
+    # division by zero) where the null space has dimension > 1, as h is.
+    rows, weights = primals
+    drows, dweights = tangents
+    s, vt = _smallest_singular(rows, weights)
+    h = vt[-1]
+    r, dr = rows @ h, drows @ h
+    dM_h = drows.T @ (weights * r) + rows.T @ (weights * dr) + rows.T @ (dweights * r)
+    lam = s * s
+    others = vt[:-1]
+    return h, others.T @ ((others @ dM_h) / (lam[-1] - lam[:-1]))
+
+
+def homography_by_svd(
+    src: Float[ArrayLike, "n 2"],
+    dst: Float[ArrayLike, "n 2"],
+    *,
+    weights: Float[ArrayLike, " n"] | None = None,
+) -> Float[Array, "3 3"]:
+    """The normalized DLT of `homography_from_points`, its null vector by an SVD: the fits' start.
+
+    Hartley's normalized points and the rows of A h = 0 as in
+    `homography_from_points`; h is the last right singular vector of
+    √weights · A (zero-padded to 9 rows), with the eigenvector derivative of
+    AᵀA as its JVP. Same result to rounding; it runs slower batched (the
+    LAPACK SVD per problem) but compiles in a quarter of the time (0.7 s
+    against 2.6 s at XLA's optimization level 0), and a fit, which refines
+    its start by Gauss–Newton, compiles its start once per program
+    (docs/performance.md, "Batched DLT").
+    """
+    src, dst = check_correspondences(src, dst)
+    n = src.shape[0]
+    dtype = float_dtype(src=src, dst=dst, **({} if weights is None else {"weights": weights}))
+    src, dst = src.astype(dtype), dst.astype(dtype)
+    if weights is None:
+        weights = jnp.ones((n,), dtype)
+    else:
+        weights = jnp.asarray(weights, dtype)
+        check_shape("weights", weights, (n,))
+    T_src = hartley_normalization(src, weights)
+    T_dst = hartley_normalization(dst, weights)
+    p = apply_homography(T_src, src)
+    q = apply_homography(T_dst, dst)
+    ph = jnp.concatenate([p, jnp.ones((n, 1), dtype)], axis=1)
+    zeros = jnp.zeros_like(ph)
+    rows_x = jnp.concatenate([zeros, -ph, q[:, 1:2] * ph], axis=1)
+    rows_y = jnp.concatenate([ph, zeros, -q[:, 0:1] * ph], axis=1)
+    rows = jnp.concatenate([rows_x, rows_y], axis=0)
+    h = _svd_null_vector(rows, jnp.concatenate([weights, weights]))
+    H_normalized = h.reshape(3, 3)
+    H = invert_homography(T_dst) @ H_normalized @ T_src
+    return orient_homography(H, src, weights=weights)

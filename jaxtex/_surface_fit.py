@@ -55,7 +55,7 @@ from ._least_squares import (
     solve,
 )
 from ._numerics import safe_divide, safe_sqrt
-from ._projective import homography_from_points
+from ._projective import homography_by_svd
 from ._rotations import nearest_rotation, rotation_exp
 from ._surfaces import Cylinder, Sphere
 
@@ -322,7 +322,7 @@ def _pose_from_plane(points, normalized, weights):
     singular vectors e₁, e₂, n of the centred points); in its coordinates
     q = (e₁·(X − m), e₂·(X − m)) the normalized image points satisfy
     x̂ ~ [r₁ r₂ t] (q, 1) for the camera_from_plane pose [r₁ r₂ r₃ | t], so
-    the homography H = `homography_from_points(q, x̂)` (oriented: the points
+    the homography H = `homography_by_svd(q, x̂)` (oriented: the points
     in front) gives r₁, r₂, t = the columns of H over λ = (|h₁| + |h₂|)/2,
     r₃ = r₁ × r₂, made a rotation (Zhang, "A flexible new technique for
     camera calibration", PAMI 2000, §3.1; then `nearest_rotation`).
@@ -332,7 +332,7 @@ def _pose_from_plane(points, normalized, weights):
     d = points - mean[None]
     _, _, E = jnp.linalg.svd(safe_sqrt(weights)[:, None] * d, full_matrices=False)
     E = E.at[2].multiply(jnp.where(jnp.linalg.det(E) < 0, -1.0, 1.0))  # e₁, e₂, n right-handed
-    H = homography_from_points(d @ E[:2].T, normalized, weights=weights)
+    H = homography_by_svd(d @ E[:2].T, normalized, weights=weights)
     lam = (safe_sqrt(jnp.sum(H[:, 0] ** 2)) + safe_sqrt(jnp.sum(H[:, 1] ** 2))) / 2
     r1, r2 = safe_divide(H[:, 0], lam), safe_divide(H[:, 1], lam)
     camera_from_plane = nearest_rotation(jnp.stack([r1, r2, jnp.cross(r1, r2)], axis=1))

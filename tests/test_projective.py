@@ -588,6 +588,26 @@ def test_large_coordinates_in_float32(direction):
     assert np.median(errors) <= np.median(svd) + ulp, (np.median(errors), np.median(svd))
 
 
+
+def test_the_fits_svd_dlt_is_the_dlt():
+    # `homography_by_svd`, the fits' start, solves the same normalized DLT:
+    # equal to rounding in float64 (weights with a zero included), and in
+    # float32 at 10⁴ px within the 0.01 px asked of the DLT (0.007 px here,
+    # where the normal-matrix solve with refinement reaches 0.004).
+    from jaxtex._projective import homography_by_svd
+
+    rng = np.random.default_rng(5)
+    src = rng.uniform(0, 640, (12, 2))
+    dst = np_apply(H_TRUE, src) + rng.normal(0, 0.5, (12, 2))
+    weights = rng.uniform(0.2, 2.0, 12)
+    weights[3] = 0.0
+    pair = jax.jit(lambda s, d, w: [f(s, d, weights=w) for f in (homography_by_svd, homography_from_points)])
+    by_svd, by_moments = pair(src, dst, weights)
+    np.testing.assert_allclose(by_svd, by_moments, rtol=1e-9, atol=1e-12)
+    src12, dst12 = _big_cases(12)
+    errors = _reprojection_errors(jax.jit(jax.vmap(homography_by_svd))(src12, dst12), src12, dst12)
+    assert errors.max() < 1e-2
+
 # --- Hard case: degenerate quads ------------------------------------------------
 
 DEGENERATE = {
