@@ -598,23 +598,26 @@ def homography_from_points(
     - `src`, `dst`: `(N, 2)` points, N ≥ 4 (checked at trace time).
     - `weights`: optional `(N,)` non-negative weights (0 drops a point).
     """
-    src, dst = check_correspondences(src, dst)
-    n = src.shape[0]
-    dtype = float_dtype(src=src, dst=dst, **({} if weights is None else {"weights": weights}))
-    src, dst = src.astype(dtype), dst.astype(dtype)
-    if weights is None and n == 4:
+    src, dst, given = _dlt_inputs(src, dst, weights)
+    if given is None and src.shape[0] == 4:
         return _four_point_homography(src, dst)
-    if weights is None:
-        weights = jnp.ones((n,), dtype)
-    else:
-        weights = jnp.asarray(weights, dtype)
-        check_shape("weights", weights, (n,))
+    weights = jnp.ones(src.shape[:1], src.dtype) if given is None else given
     T_src = hartley_normalization(src, weights)
     T_dst = hartley_normalization(dst, weights)
     h = _weighted_null_vector(apply_homography(T_src, src), apply_homography(T_dst, dst), weights)
     H = _matmul(_matmul(_oriented_adjugate(_rows(T_dst)), _rows(h.reshape(3, 3))), _rows(T_src))
     H = _flat(H).reshape(3, 3)
     return orient_homography(H, src, weights=weights)
+
+
+def _dlt_inputs(src, dst, weights):
+    """`src`, `dst` and `weights` (or None) checked and in their common float dtype."""
+    src, dst = check_correspondences(src, dst)
+    dtype = float_dtype(src=src, dst=dst, **({} if weights is None else {"weights": weights}))
+    if weights is not None:
+        weights = jnp.asarray(weights, dtype)
+        check_shape("weights", weights, (src.shape[0],))
+    return src.astype(dtype), dst.astype(dtype), weights
 
 
 def homography_jacobian(
@@ -701,15 +704,9 @@ def homography_by_svd(
     its start by Gauss–Newton, compiles its start once per program
     (docs/performance.md, "Batched DLT").
     """
-    src, dst = check_correspondences(src, dst)
-    n = src.shape[0]
-    dtype = float_dtype(src=src, dst=dst, **({} if weights is None else {"weights": weights}))
-    src, dst = src.astype(dtype), dst.astype(dtype)
-    if weights is None:
-        weights = jnp.ones((n,), dtype)
-    else:
-        weights = jnp.asarray(weights, dtype)
-        check_shape("weights", weights, (n,))
+    src, dst, weights = _dlt_inputs(src, dst, weights)
+    n, dtype = src.shape[0], src.dtype
+    weights = jnp.ones((n,), dtype) if weights is None else weights
     T_src = hartley_normalization(src, weights)
     T_dst = hartley_normalization(dst, weights)
     p = apply_homography(T_src, src)
