@@ -236,13 +236,14 @@ def _hit(camera: PinholeCamera, obj: SceneObject, pixel, ray=None) -> _Hit:
 
 
 def _computed_once(x):
-    """`x`, computed in a kernel of its own before the texture lookups that read it.
+    """`x`, one stage's result (the ray, an intersection, a hit point, a footprint), computed once.
 
-    XLA fuses a lookup with the arithmetic of its coordinates and then
-    recomputes that arithmetic for each of the taps' gathers — cheap for a
-    plane's homography, 4× the whole render for a sphere's uv (two
-    arctangents per tap). An optimization barrier keeps the coordinates one
-    value (docs/performance.md, "Renders"); it changes no result.
+    XLA fuses a stage's arithmetic into every consumer and recomputes it
+    there: the ray in each use by the intersection, the intersection in each
+    coordinate of the hit point, a footprint in each of the lookup's taps.
+    An optimization barrier keeps it one value (docs/performance.md,
+    "Renders"); it changes no result. A stack of costly parts has its own
+    barrier, `_numerics.stack_computed`.
     """
     return jax.lax.optimization_barrier(x)
 
