@@ -234,9 +234,7 @@ def quad_to_square(quad: Float[ArrayLike, "4 2"]) -> Float[Array, "3 3"]:
     return _normalized(_oriented_adjugate(_heckbert(_check_quad("quad", quad))))
 
 
-def quad_to_quad(
-    src_quad: Float[ArrayLike, "4 2"], dst_quad: Float[ArrayLike, "4 2"]
-) -> Float[Array, "3 3"]:
+def quad_to_quad(src_quad: Float[ArrayLike, "4 2"], dst_quad: Float[ArrayLike, "4 2"]) -> Float[Array, "3 3"]:
     """The homography `dst_from_src` taking `src_quad`'s corners to `dst_quad`'s.
 
     Composed through the parameter square: `dst_from_square @ square_from_src`
@@ -363,8 +361,8 @@ def hartley_normalization(points: Float[Array, "n 2"], weights: Float[Array, " n
 #         [ 0    S   −By ]     By = Σ w y′ p pᵀ,       C  = Σ w (x′² + y′²) p pᵀ,
 #         [ −Bx −By   C  ],
 #
-# 24 sums over the points (`_moments`). Everything below is small unrolled
-# arithmetic on those sums: under vmap it is elementwise over the batch,
+# 24 sums over the points (`_moments`). Everything below is small arithmetic
+# on those sums, in short loops: under vmap it is elementwise over the batch,
 # where a batched SVD, eigh or LU ran one small LAPACK call per problem (and
 # vmapped batched solves have deadlocked XLA:CPU at batch ≥ 8192). Solves
 # with M are only ever needed in the gauge h₉ = 1 (the normalized H[2, 2],
@@ -434,35 +432,48 @@ def _normal_matrix(moments):
 def _gauge_factor(moments):
     """The Cholesky factor L of K = M₁₁ + reg·I, M₁₁ the leading 8 × 8 block of M, and reg.
 
-    Unrolled by columns (no LAPACK call under vmap), and stable without
-    pivoting as K is positive definite: the computed L is exact for K plus a
-    perturbation of ε‖K‖, whatever K's conditioning (an elimination by the
-    explicit inverse of the 3 × 3 block S was not: nearly collinear points
-    stalled the refinement at 1e-7). reg is `GAUGE_REGULARIZATION_IN_EPS` ε
-    of trace(M₁₁); a pivot that rounding takes below it is raised to it, and a
-    zero pivot (no weight at all) gives zero rows.
+    Stable without pivoting as K is positive definite: the computed L is
+    exact for K plus a perturbation of ε‖K‖, whatever K's conditioning (an
+    elimination by the explicit inverse of the 3 × 3 block S was not: nearly
+    collinear points stalled the refinement at 1e-7). reg is
+    `GAUGE_REGULARIZATION_IN_EPS` ε of trace(M₁₁); a pivot that rounding
+    takes below it is raised to it, and a zero pivot (no weight at all) gives
+    zero rows. A loop over the columns, each an elementwise product and sum
+    (no LAPACK call, no batched dot under vmap): unrolled, the factor and
+    its solves made the DLT's program compile 4× longer than the SVD's.
     """
     M11 = _normal_matrix(moments)[:8, :8]
     reg = GAUGE_REGULARIZATION_IN_EPS * jnp.finfo(M11.dtype).eps * jnp.trace(M11)
     K = M11 + reg * jnp.eye(8, dtype=M11.dtype)
     below = jnp.arange(8)
-    columns = []
-    for j in range(8):
-        c = K[:, j] - sum(col * col[j] for col in columns) if columns else K[:, j]
+
+    def column(j, L):
+        # L's columns j and beyond are still zero, so the sum runs over k < j.
+        c = K[:, j] - jnp.sum(L * L[j][None, :], axis=1)
         pivot = jnp.maximum(c[j], reg)
-        columns.append(jnp.where(below >= j, c, 0) * safe_divide(1.0, jnp.sqrt(pivot), where=pivot > 0))
-    return jnp.stack(columns, axis=1), reg
+        return L.at[:, j].set(
+            jnp.where(below >= j, c, 0) * safe_divide(1.0, jnp.sqrt(pivot), where=pivot > 0)
+        )
+
+    return jax.lax.fori_loop(0, 8, column, jnp.zeros_like(K)), reg
 
 
 def _gauge_solve(L, e):
-    """K⁻¹ e = L⁻ᵀ L⁻¹ e for e of shape `(8,)`, by substitution on scalars."""
-    y = []
-    for i in range(8):
-        y.append(safe_divide(e[i] - sum(L[i, k] * y[k] for k in range(i)), L[i, i]))
-    x = [None] * 8
-    for i in reversed(range(8)):
-        x[i] = safe_divide(y[i] - sum(L[k, i] * x[k] for k in range(i + 1, 8)), L[i, i])
-    return jnp.stack(x)
+    """K⁻¹ e = L⁻ᵀ L⁻¹ e for e of shape `(8,)`, by forward then back substitution.
+
+    Loops over the rows; the entries not yet solved are zero, so each row's
+    sum is over the whole row.
+    """
+
+    def forward(i, y):
+        return y.at[i].set(safe_divide(e[i] - jnp.sum(L[i] * y), L[i, i]))
+
+    def back(t, x):
+        i = 7 - t
+        return x.at[i].set(safe_divide(y[i] - jnp.sum(L[:, i] * x), L[i, i]))
+
+    y = jax.lax.fori_loop(0, 8, forward, jnp.zeros_like(e))
+    return jax.lax.fori_loop(0, 8, back, jnp.zeros_like(e))
 
 
 def _gauge_null_vector(p, q, w):
@@ -570,7 +581,7 @@ def homography_from_points(
     the last right singular vector of √weight · A, the eigenvector of
     M = Aᵀ W A for its smallest eigenvalue — and H = T′⁻¹ Ĥ T. It is computed
     without an SVD: from M's 24 distinct moments, a solve in the gauge
-    Ĥ[2, 2] = 1 (M's leading 8 × 8 block, by an unrolled Cholesky), then three
+    Ĥ[2, 2] = 1 (M's leading 8 × 8 block, by a Cholesky factor), then three
     refinement steps whose residuals come from the points, not from M, so
     that float32 keeps the SVD's accuracy where an eigensolver of M would
     square A's condition number (docs/performance.md, "Batched DLT"). The
