@@ -116,9 +116,8 @@ def contention_cases(name):
     cases = {
         "forward": Case("jaxtex", _jaxtex(warp)),
         "∂/∂image": Case("jaxtex", _jaxtex(jax.grad(loss("auto"), argnums=0))),
+        "∂/∂image, sorted": Case("jaxtex", _jaxtex(jax.grad(loss("sorted"), argnums=0))),
     }
-    if filter == "bilinear":
-        cases["∂/∂image, sorted"] = Case("jaxtex", _jaxtex(jax.grad(loss("sorted"), argnums=0)))
     return cases
 
 

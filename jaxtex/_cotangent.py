@@ -80,32 +80,44 @@ def _segmented_copy(values, head):
     return lax.associative_scan(combine, (values, head))[0]
 
 
-def _sorted_form(table, index, weights):
-    """The windows read once per distinct window, in texel order; transposed, scatters at unique indices.
+def sorted_rows(table: Float[Array, "N K"], key: Int[Array, "*batch"]) -> Float[Array, "*batch K"]:
+    """`table[key]` for keys in [0, N), read so that the transpose scatters at unique indices only.
 
-    Forward: sort the points by window key; gather the (2·2·C)-row of the
-    window-expanded table at each run's head (other points read an index past
-    the end, distinct, filled with 0: every index is unique); copy it down its
-    run (`_segmented_copy`); put the rows back in point order (a permutation).
-    The transpose runs these backwards: a gather by the permutation, a
-    segmented sum, a scatter-add at unique indices.
+    Forward: sort the keys; gather the row of each run's head (other points
+    read an index past the end, distinct, filled with 0: every index is
+    unique); copy it down its run (`_segmented_copy`); put the rows back in
+    point order (a permutation). The transpose runs these backwards: a gather
+    by the permutation, a segmented sum, a scatter-add at unique indices.
     """
-    He, We, C = table.shape
-    batch = index.shape[:-1]
-    key = (index[..., 0] * We + index[..., 1]).reshape(-1)
+    batch = key.shape
+    key = key.reshape(-1)
     n = key.size
     order = jnp.argsort(key)
     sorted_key = key[order]
     head = jnp.concatenate([jnp.ones((1,), bool), sorted_key[1:] != sorted_key[:-1]])
-    flat = table.reshape(He * We, C)
-    # Row k holds the window whose top-left texel is k: texels k, k + 1, k + We, k + We + 1.
-    shifted = [jnp.concatenate([flat[s:], jnp.zeros((s, C), flat.dtype)]) for s in (1, We, We + 1)]
-    windows = jnp.concatenate([flat] + shifted, axis=-1)
-    at = jnp.where(head, sorted_key, He * We + jnp.arange(n, dtype=key.dtype))
-    read = windows.at[at].get(mode="fill", fill_value=0, unique_indices=True)
+    at = jnp.where(head, sorted_key, table.shape[0] + jnp.arange(n, dtype=key.dtype))
+    read = table.at[at].get(mode="fill", fill_value=0, unique_indices=True)
     runs = _segmented_copy(read, head)
     rows = jnp.zeros_like(runs).at[order].add(runs, unique_indices=True)
-    rows = rows.reshape(*batch, 2, 2, C)
+    return rows.reshape(*batch, table.shape[1])
+
+
+def shifted_rows(flat: Float[Array, "N C"], shifts: tuple[int, ...]) -> Float[Array, "N K"]:
+    """Row k: rows k + s of `flat` for each s in `shifts`, side by side (zeros past the end)."""
+    C = flat.shape[1]
+    pieces = [
+        flat[s:] if s == 0 else jnp.concatenate([flat[s:], jnp.zeros((s, C), flat.dtype)]) for s in shifts
+    ]
+    return jnp.concatenate(pieces, axis=-1)
+
+
+def _sorted_form(table, index, weights):
+    """The windows read once per distinct window, in texel order (`sorted_rows` of the windows' table)."""
+    He, We, C = table.shape
+    # Row k holds the window whose top-left texel is k: texels k, k + 1, k + We, k + We + 1.
+    windows = shifted_rows(table.reshape(He * We, C), (0, 1, We, We + 1))
+    rows = sorted_rows(windows, index[..., 0] * We + index[..., 1])
+    rows = rows.reshape(*index.shape[:-1], 2, 2, C)
     return jnp.sum(weights[..., None] * rows, axis=(-3, -2))
 
 
@@ -131,4 +143,3 @@ def window_tangent(
     if image_gradient == "auto":
         return lax.platform_dependent(table, index, weights, cpu=_scatter_form, default=_sorted_form)
     return _FORMS[image_gradient](table, index, weights)
-

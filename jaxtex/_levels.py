@@ -74,7 +74,7 @@ class Level(eqx.Module):
         height, width, buffer = self.height, self.width, self.mipmap.buffer
 
         def fetch(iy, ix):
-            return take_rows(buffer, self.row_start(iy) + ix)
+            return take_rows(buffer, self.row_start(iy) + ix, self.mipmap.image_gradient)
 
         x = to_pixel(uv[..., 0], width)
         y = to_pixel(uv[..., 1], height)
@@ -132,11 +132,12 @@ class Level(eqx.Module):
             # One channel: each row's two taps are one gather of a (2, 1)
             # slice (docs/performance.md, "Texel pairs").
             col, tx = column_pair(x0, tx, self.width, wrap)
-            pairs = [take_pairs(buffer, start + col) for start in starts]
+            pairs = [take_pairs(buffer, start + col, self.mipmap.image_gradient) for start in starts]
             return [a + weighted(tx, b - a) for a, b in pairs]
         # Several channels: a gather per tap (docs/performance.md, "Texel pairs").
         cols = tap_pair(x0, self.width, wrap)
-        taps = [[take_rows(buffer, start + col) for col in cols] for start in starts]
+        form = self.mipmap.image_gradient
+        taps = [[take_rows(buffer, start + col, form) for col in cols] for start in starts]
         return [weighted(1 - tx, a) + weighted(tx, b) for a, b in taps]
 
 

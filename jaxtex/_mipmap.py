@@ -16,7 +16,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import float_dtype
+from ._checks import check_option, float_dtype
+from ._cotangent import IMAGE_GRADIENTS
 from ._footprint import num_levels_for
 from ._sampling import check_image
 
@@ -35,11 +36,23 @@ class MipMap(eqx.Module):
     are gathered a tap at a time (docs/performance.md, "Texel pairs"). Build one
     with `jaxtex.build_mipmap`, or from levels of your own with
     `MipMap.from_levels`; both keep the apron equal to column 0.
+
+    `image_gradient` is how reverse mode forms the gradient with respect to
+    the texels (`buffer`, and so the texture): `"scatter"`, one scatter-add
+    of every tap; `"sorted"`, the taps sorted by texel and summed by runs,
+    scattered at unique indices — safe from the GPU's contended float
+    scatter-add, where the coarse levels' texels are tapped by many pixels;
+    `"auto"` (the default), `"scatter"` on CPU and `"sorted"` elsewhere
+    (docs/performance.md, "The image gradient"). Values are the same.
     """
 
     buffer: Float[Array, "texels C"]
     shapes: tuple[tuple[int, int], ...] = eqx.field(static=True)
     offsets: tuple[int, ...] = eqx.field(static=True)
+    image_gradient: str = eqx.field(static=True, default="auto")
+
+    def __check_init__(self):
+        check_option("image_gradient", self.image_gradient, IMAGE_GRADIENTS)
 
     @staticmethod
     def from_levels(levels: Sequence[Float[ArrayLike, "h w C"]]) -> "MipMap":
@@ -60,7 +73,11 @@ class MipMap(eqx.Module):
 
     def astype(self, dtype) -> "MipMap":
         """The same pyramid with its texels in `dtype`."""
-        return MipMap(self.buffer.astype(dtype), self.shapes, self.offsets)
+        return MipMap(self.buffer.astype(dtype), self.shapes, self.offsets, self.image_gradient)
+
+    def with_image_gradient(self, image_gradient: str) -> "MipMap":
+        """The same pyramid, its gradient formed as `image_gradient` says (see the class)."""
+        return MipMap(self.buffer, self.shapes, self.offsets, image_gradient)
 
     @property
     def num_levels(self) -> int:

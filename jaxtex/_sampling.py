@@ -21,7 +21,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import as_shaped, check_option, float_dtype
 from ._coords import uv_to_pixel
-from ._cotangent import LOW, extended, gather_windows, window_tangent
+from ._cotangent import LOW, extended, gather_windows, shifted_rows, sorted_rows, window_tangent
 
 # Keys' cubic convolution parameter. a = −½ is Catmull-Rom, the only Keys
 # kernel that reproduces quadratics (Keys 1981), and the kernel of
@@ -108,28 +108,78 @@ def reduce_coordinate(x, n, wrap, radius):
     return x - p * jnp.floor(x / p)
 
 
-def take_rows(buffer: Float[Array, "N C"], index: Array) -> Float[Array, "*batch C"]:
-    """`buffer[index]`: the rows of an `(N, C)` buffer at int32 indices already in [0, N), any shape.
-
-    One `lax.gather` of whole rows at a flat row index (docs/performance.md,
-    "Flat row gathers").
-    """
-    dims = lax.GatherDimensionNumbers(
-        offset_dims=(index.ndim,), collapsed_slice_dims=(0,), start_index_map=(0,)
-    )
-    return lax.gather(
-        buffer, index[..., None], dims, (1, buffer.shape[1]), mode=lax.GatherScatterMode.PROMISE_IN_BOUNDS
-    )
-
-
-def take_pairs(buffer: Float[Array, "N C"], index: Array) -> tuple[Float[Array, "*batch C"], ...]:
-    """`buffer[index]` and `buffer[index + 1]`, index + 1 in [0, N): one gather of (2, C) slices."""
+def _gather_slices(buffer, index, length):
+    """`buffer[index : index + length]` at int32 indices of any shape: one gather, `(*batch, length, C)`."""
     dims = lax.GatherDimensionNumbers(
         offset_dims=(index.ndim, index.ndim + 1), collapsed_slice_dims=(), start_index_map=(0,)
     )
-    pair = lax.gather(
-        buffer, index[..., None], dims, (2, buffer.shape[1]), mode=lax.GatherScatterMode.PROMISE_IN_BOUNDS
+    return lax.gather(
+        buffer,
+        index[..., None],
+        dims,
+        (length, buffer.shape[1]),
+        mode=lax.GatherScatterMode.PROMISE_IN_BOUNDS,
     )
+
+
+def _sorted_slices(buffer, index, length):
+    """`_gather_slices` read by `sorted_rows`: its transpose scatters at unique indices."""
+    rows = sorted_rows(shifted_rows(buffer, tuple(range(length))), index)
+    return rows.reshape(*index.shape, length, buffer.shape[1])
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(2, 3))
+def _slices(buffer, index, length: int, image_gradient: str):
+    """`_gather_slices`, its tangent (and so its gradient) in the formulation `image_gradient`."""
+    return _gather_slices(buffer, index, length)
+
+
+@functools.partial(_slices.defjvp, symbolic_zeros=True)
+def _slices_jvp(length, image_gradient, primals, tangents):
+    buffer, index = primals
+    value = _slices(buffer, index, length, image_gradient)
+    if isinstance(tangents[0], SymbolicZero):
+        return value, jnp.zeros_like(value)
+    forms = {
+        "scatter": functools.partial(_gather_slices, length=length),
+        "sorted": functools.partial(_sorted_slices, length=length),
+    }
+    if image_gradient == "auto":
+        return value, lax.platform_dependent(
+            tangents[0], index, cpu=forms["scatter"], default=forms["sorted"]
+        )
+    return value, forms[image_gradient](tangents[0], index)
+
+
+def take_slices(buffer, index, length: int, image_gradient: str = "scatter"):
+    """`buffer[index : index + length]` (one gather of `(length, C)` slices), the gradient formed as chosen.
+
+    `image_gradient` (`_cotangent.IMAGE_GRADIENTS`) is how reverse mode forms
+    the buffer's gradient: `"scatter"` is a gather's own (a scatter-add),
+    `"sorted"` scatters at unique indices only (`_cotangent.sorted_rows`),
+    `"auto"` picks per platform as `window_tangent` does.
+    """
+    if image_gradient == "scatter":
+        return _gather_slices(buffer, index, length)
+    return _slices(buffer, index, length, image_gradient)
+
+
+def take_rows(
+    buffer: Float[Array, "N C"], index: Array, image_gradient: str = "scatter"
+) -> Float[Array, "*batch C"]:
+    """`buffer[index]`: the rows of an `(N, C)` buffer at int32 indices already in [0, N), any shape.
+
+    One `lax.gather` of whole rows at a flat row index (docs/performance.md,
+    "Flat row gathers"); `image_gradient` as in `take_slices`.
+    """
+    return take_slices(buffer, index, 1, image_gradient)[..., 0, :]
+
+
+def take_pairs(
+    buffer: Float[Array, "N C"], index: Array, image_gradient: str = "scatter"
+) -> tuple[Float[Array, "*batch C"], ...]:
+    """`buffer[index]` and `buffer[index + 1]`, index + 1 in [0, N): one gather of (2, C) slices."""
+    pair = take_slices(buffer, index, 2, image_gradient)
     return pair[..., 0, :], pair[..., 1, :]
 
 

@@ -166,13 +166,15 @@ def warp_backward(
       `"anisotropic"` and `"ewa"`, 2¹⁸ for the others (docs/performance.md,
       "Block sizes").
     - `image_gradient`: how reverse mode forms the gradient with respect to
-      `image` of a bilinear lookup (`filter="bilinear"`): `"scatter"`, one
-      scatter-add of each pixel's 2×2 taps; `"sorted"`, the taps sorted by
-      texel and summed per texel first, then scattered at unique indices, which
+      `image` (or `mipmap`) of the lookups: `"scatter"`, one scatter-add of
+      each pixel's taps (the 2×2 window of a bilinear lookup, the texels of
+      each level a MIP filter reads); `"sorted"`, the taps sorted by texel
+      and summed per texel first, then scattered at unique indices, which
       stays fast where many pixels tap one texel on GPUs, whose f32
       scatter-add serializes there; `"auto"` (default), `"scatter"` on CPU and
-      `"sorted"` elsewhere (docs/performance.md, "The image gradient"). Values
-      and other derivatives are the same.
+      `"sorted"` elsewhere (docs/performance.md, "The image gradient"). It
+      replaces a given `mipmap`'s own `image_gradient`. Values and other
+      derivatives are the same.
 
     **Returns:** the warped `(height, width, C)` image, and the mask if asked.
     """
@@ -202,7 +204,7 @@ def _warp_backward(image, H, border, mipmap, spec, plan: _WarpPlan):
     if spec.uses_footprint:
         mipmap = build_mipmap(image) if mipmap is None else mipmap
         check_mipmap(mipmap, channels=image.shape[2])
-        mipmap = mipmap.astype(dtype)
+        mipmap = mipmap.astype(dtype).with_image_gradient(plan.image_gradient)
     pull = _Pull(image, mipmap, src_from_dst, border_vector(border, image.shape[2], dtype), spec, plan)
     samples = _mip_samples if spec.uses_footprint else _level0_samples
     return _over_blocks(functools.partial(samples, pull), plan, image.shape[2], dtype)

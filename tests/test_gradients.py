@@ -107,3 +107,87 @@ def test_warp_backward_takes_the_formulation_asked_for():
 def test_an_unknown_image_gradient_is_refused():
     with pytest.raises(ValueError, match="image_gradient"):
         jax.eval_shape(lambda im: jaxtex.warp_backward(im, np.eye(3), (2, 2), image_gradient="atomic"), IMAGE)
+
+
+# The MIP filters' taps: a pyramid's texels gathered at per-point levels (`_sampling.take_slices`).
+# Minifying footprints put many points on the coarse levels' few texels, the contended case.
+MIP_TEXTURES = {1: RNG.random((8, 8, 1)), 3: RNG.random((8, 6, 3))}  # pairs of taps; one tap at a time
+MIP_UV = RNG.uniform(-0.3, 1.3, size=(40, 2))
+MIP_JACOBIAN = np.einsum("n,ij->nij", RNG.uniform(0.05, 0.6, size=40), [[1.0, 0.3], [-0.2, 0.5]])
+MIP_CASES = [
+    ("trilinear", "repeat", 1),
+    ("trilinear", "border", 3),
+    (jaxtex.Anisotropic(max_anisotropy=2), "mirror", 1),
+    ("nearest_mipmap", "clamp", 3),
+]
+
+
+def _mip_lookup(texture, uv, jacobian, filter, wrap, image_gradient):
+    mipmap = jaxtex.build_mipmap(texture).with_image_gradient(image_gradient)
+    return jaxtex.sample_mipmap(mipmap, uv, jacobian, filter=filter, wrap=wrap, border=0.25)
+
+
+@jax.jit
+def _mip_derivatives(textures, tangents):
+    """Per case and form: the VJP of the texture, and the JVP along `tangents`."""
+    out = {}
+    for filter, wrap, channels in MIP_CASES:
+        cotangent = jnp.asarray(RNG.normal(size=(len(MIP_UV), channels)))
+        for form in ("scatter", "sorted"):
+
+            def f(texture, form=form, filter=filter, wrap=wrap):
+                return _mip_lookup(texture, MIP_UV, MIP_JACOBIAN, filter, wrap, form)
+
+            vjp = jax.vjp(f, textures[channels])[1](cotangent)[0]
+            out[wrap, form] = vjp, jax.jvp(f, (textures[channels],), (tangents[channels],))[1]
+    return out
+
+
+def test_the_mip_filters_sorted_image_gradient_equals_the_plain_one_in_float64():
+    # "scatter" is a gather's own derivative (JAX's); "sorted" is written out in `take_slices`.
+    with jax.enable_x64(True):
+        textures = {c: jnp.asarray(t) for c, t in MIP_TEXTURES.items()}
+        tangents = {c: jnp.asarray(RNG.normal(size=t.shape)) for c, t in MIP_TEXTURES.items()}
+        out = jax.device_get(_mip_derivatives(textures, tangents))
+    for filter, wrap, _ in MIP_CASES:
+        (plain_vjp, plain_jvp), (vjp, jvp) = out[wrap, "scatter"], out[wrap, "sorted"]
+        assert np.abs(plain_vjp).max() > 0.1, filter  # the lookups reach the texture
+        np.testing.assert_allclose(vjp, plain_vjp, rtol=1e-12, atol=1e-12, err_msg=f"{filter}: ∂/∂texture")
+        np.testing.assert_allclose(jvp, plain_jvp, rtol=1e-12, atol=1e-12, err_msg=f"{filter}: tangent")
+
+
+def _scatters(jaxpr) -> list[str]:
+    """The parameters of each scatter-add in a jaxpr, nested ones included."""
+    return re.findall(r"scatter-add\[([^\]]*)\]", str(jaxpr))
+
+
+def test_a_mip_warps_sorted_image_gradient_scatters_only_at_unique_indices():
+    # Traced only: with "sorted" every scatter of ∂/∂image is at unique indices (no contention);
+    # "auto" holds both forms, one lowered per platform; ∂/∂H alone holds no sort. The image's
+    # sides are even: an odd side's area-weighted halving is a gather at static indices, whose
+    # transpose adds at most ⌈n / ⌊n/2⌋⌉ + 1 updates to an element, not a contended scatter.
+    image = jnp.asarray(MIP_TEXTURES[3][:, :4], jnp.float32)
+
+    def jaxpr(form, argnums):
+        def loss(image, H):
+            return jnp.sum(
+                jaxtex.warp_backward(image, H, (12, 12), filter="trilinear", image_gradient=form) ** 2
+            )
+
+        return jax.make_jaxpr(jax.grad(loss, argnums=argnums))(image, jnp.eye(3))
+
+    sorted_scatters = _scatters(jaxpr("sorted", 0))
+    assert sorted_scatters and all("unique_indices=True" in s for s in sorted_scatters)
+    assert any("unique_indices=False" in s for s in _scatters(jaxpr("scatter", 0)))
+    assert "platform_index" in str(jaxpr("auto", 0))
+    assert "sort" not in re.findall(r"= ([\w-]+)\[", str(jaxpr("sorted", 1)))
+
+    # The pyramid's own option, through sample_mipmap, on every probe of an anisotropic lookup.
+    def anisotropic(texture):
+        mipmap = jaxtex.build_mipmap(texture).with_image_gradient("sorted")
+        return jnp.sum(
+            jaxtex.sample_mipmap(mipmap, MIP_UV, MIP_JACOBIAN, filter="anisotropic", max_anisotropy=2)
+        )
+
+    scatters = _scatters(jax.make_jaxpr(jax.grad(anisotropic))(image))
+    assert scatters and all("unique_indices=True" in s for s in scatters)
