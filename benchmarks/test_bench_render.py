@@ -117,7 +117,9 @@ def _view_render(surface, filter):
     def build(p):
         material = jaxtex.Material(texture=p["texture"], filter=filter, wrap="repeat")
         scene = jaxtex.Scene(p["camera"], (jaxtex.SceneObject(p["surfaces"][surface], material),))
-        render = eqx.filter_jit(lambda s: jaxtex.render(s, VIEW))
+        # jax.jit, as the warp's: the scene's leaves are all arrays, and the two programs are compared
+        # under the same dispatch (eqx.filter_jit's partition of the scene adds ~0.2 ms a call).
+        render = jax.jit(lambda s: jaxtex.render(s, VIEW))
         return common.ready(render, scene)
 
     return build

@@ -523,7 +523,8 @@ def remap(
     check_filter_and_wrap(filter, wrap)
     dtype = float_dtype(image=image, source_xy=source_xy)
     image, source_xy = image.astype(dtype), source_xy.astype(dtype)
-    valid = jnp.all(jnp.isfinite(source_xy), axis=-1)
+    # Per coordinate, not a reduction over the last axis: XLA:CPU ran that as a kernel of its own.
+    valid = jnp.isfinite(source_xy[..., 0]) & jnp.isfinite(source_xy[..., 1])
     value, _ = remap_with_coverage(image, source_xy, valid, filter=filter, wrap=wrap, border=border)
     return value
 

@@ -378,17 +378,24 @@ def render(
     scene = _prepare(scene)
     height, width = shape
     dtype = scene.camera.focal.dtype
+    # The pixels' x and y as two flat arrays, stacked only inside the per-pixel
+    # function: a stacked (N, 2) grid was written out in kernels of its own,
+    # where the coordinates alone fuse into their consumers as iotas
+    # (docs/performance.md, "Renders").
     ys, xs = jnp.meshgrid(jnp.arange(height, dtype=dtype), jnp.arange(width, dtype=dtype), indexing="ij")
-    pixels = jnp.stack([xs, ys], axis=-1).reshape(-1, 2)
-    if supersample == 1:
-        shade = lambda p: render_pixel(scene, p)  # noqa: E731
+    xs, ys = xs.reshape(-1), ys.reshape(-1)
+    offsets = (jnp.arange(supersample, dtype=dtype) + 0.5) / supersample - 0.5
+    sub = jnp.stack(jnp.meshgrid(offsets, offsets, indexing="xy"), axis=-1).reshape(-1, 2)
+
+    def shade(x, y):
+        pixel = jnp.stack([x, y])
+        if supersample == 1:
+            return render_pixel(scene, pixel)
+        return jnp.mean(jax.vmap(lambda d: render_pixel(scene, pixel + d))(sub), axis=0)
+
+    if xs.shape[0] <= block_size:
+        image = jax.vmap(shade)(xs, ys)  # one block: no loop around it
     else:
-        offsets = (jnp.arange(supersample, dtype=dtype) + 0.5) / supersample - 0.5
-        sub = jnp.stack(jnp.meshgrid(offsets, offsets, indexing="xy"), axis=-1).reshape(-1, 2)
-        shade = lambda p: jnp.mean(jax.vmap(lambda d: render_pixel(scene, p + d))(sub), axis=0)  # noqa: E731
-    if pixels.shape[0] <= block_size:
-        image = jax.vmap(shade)(pixels)  # one block: no loop around it
-    else:
-        image = jax.lax.map(shade, pixels, batch_size=block_size)
+        image = jax.lax.map(lambda xy: shade(*xy), (xs, ys), batch_size=block_size)
     return image.reshape(height, width, -1)
 
