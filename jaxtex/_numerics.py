@@ -107,10 +107,23 @@ def dot(a: Float[ArrayLike, "... n"], b: Float[ArrayLike, "... n"]) -> Float[Arr
     return sum(a[..., k] * b[..., k] for k in range(a.shape[-1]))
 
 
-def matvec(m: Float[ArrayLike, "... m n"], v: Float[ArrayLike, "... n"]) -> Float[Array, "... m"]:
-    """m v as a sum of scaled columns: `dot`'s reason, for a small matrix."""
+def matvec(
+    m: Float[ArrayLike, "... m n"],
+    v: Float[ArrayLike, "... n"],
+    offset: Float[ArrayLike, "... n"] | None = None,
+) -> Float[Array, "... m"]:
+    """m (v − offset), each entry a sum of scalar products: `dot`'s reason, for a small matrix.
+
+    Written entry by entry, so that a per-pixel vector is a stack of scalars
+    whose entries, sliced back out by a consumer, are those scalars again;
+    a vector op on the stack (a sum of scaled columns, `v − offset`) made an
+    `(N, 3)` array that XLA:CPU ran element by element (docs/performance.md,
+    "Renders"). `offset` (`(..., n)` or None) is subtracted entrywise.
+    """
     m, v = jnp.asarray(m), jnp.asarray(v)
-    return sum(m[..., :, k] * v[..., None, k] for k in range(m.shape[-1]))
+    n = m.shape[-1]
+    parts = [v[..., k] if offset is None else v[..., k] - jnp.asarray(offset)[..., k] for k in range(n)]
+    return jnp.stack([sum(m[..., i, k] * parts[k] for k in range(n)) for i in range(m.shape[-2])], axis=-1)
 
 
 def stack_computed(components) -> Array:

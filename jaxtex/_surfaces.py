@@ -266,7 +266,7 @@ class Cylinder(AbstractSurface):
         return (self.radius <= 0) | (self.height <= 0) | _frame_axis_is_zero(self.world_from_local)
 
     def _local(self, point, name="point"):
-        return matvec(self.world_from_local.T, as_shaped(name, point, (3,)) - self.center)
+        return matvec(self.world_from_local.T, as_shaped(name, point, (3,)), self.center)
 
     def point(self, uv):
         uv = as_shaped("uv", uv, (2,))
@@ -347,7 +347,7 @@ class Sphere(AbstractSurface):
         return self.center + self.radius * matvec(self.world_from_local, self._direction(uv))
 
     def uv(self, point):
-        x, y, z = matvec(self.world_from_local.T, as_shaped("point", point, (3,)) - self.center)
+        x, y, z = matvec(self.world_from_local.T, as_shaped("point", point, (3,)), self.center)
         phi = safe_arctan2(y, x)
         # θ by arctan2 rather than arccos(z/|p|): arccos has infinite slope at the poles.
         theta = safe_arctan2(safe_sqrt(x * x + y * y), z)

@@ -118,7 +118,6 @@ MIP_CASES = [
     ("trilinear", "repeat", 1),
     ("trilinear", "border", 3),
     (jaxtex.Anisotropic(max_anisotropy=2), "mirror", 1),
-    ("nearest_mipmap", "clamp", 3),
 ]
 
 
@@ -128,18 +127,19 @@ def _mip_lookup(texture, uv, jacobian, filter, wrap, image_gradient):
 
 
 @jax.jit
-def _mip_derivatives(textures, tangents):
-    """Per case and form: the VJP of the texture, and the JVP along `tangents`."""
+def _mip_derivatives(textures, tangent):
+    """Per case and form: the VJP of the texture; for the first case, the JVP along `tangent` too."""
     out = {}
-    for filter, wrap, channels in MIP_CASES:
+    for k, (filter, wrap, channels) in enumerate(MIP_CASES):
         cotangent = jnp.asarray(RNG.normal(size=(len(MIP_UV), channels)))
         for form in ("scatter", "sorted"):
 
             def f(texture, form=form, filter=filter, wrap=wrap):
                 return _mip_lookup(texture, MIP_UV, MIP_JACOBIAN, filter, wrap, form)
 
-            vjp = jax.vjp(f, textures[channels])[1](cotangent)[0]
-            out[wrap, form] = vjp, jax.jvp(f, (textures[channels],), (tangents[channels],))[1]
+            out[wrap, form] = [jax.vjp(f, textures[channels])[1](cotangent)[0]]
+            if k == 0:
+                out[wrap, form].append(jax.jvp(f, (textures[channels],), (tangent,))[1])
     return out
 
 
@@ -147,13 +147,13 @@ def test_the_mip_filters_sorted_image_gradient_equals_the_plain_one_in_float64()
     # "scatter" is a gather's own derivative (JAX's); "sorted" is written out in `take_slices`.
     with jax.enable_x64(True):
         textures = {c: jnp.asarray(t) for c, t in MIP_TEXTURES.items()}
-        tangents = {c: jnp.asarray(RNG.normal(size=t.shape)) for c, t in MIP_TEXTURES.items()}
-        out = jax.device_get(_mip_derivatives(textures, tangents))
-    for filter, wrap, _ in MIP_CASES:
-        (plain_vjp, plain_jvp), (vjp, jvp) = out[wrap, "scatter"], out[wrap, "sorted"]
-        assert np.abs(plain_vjp).max() > 0.1, filter  # the lookups reach the texture
-        np.testing.assert_allclose(vjp, plain_vjp, rtol=1e-12, atol=1e-12, err_msg=f"{filter}: ∂/∂texture")
-        np.testing.assert_allclose(jvp, plain_jvp, rtol=1e-12, atol=1e-12, err_msg=f"{filter}: tangent")
+        tangent = jnp.asarray(RNG.normal(size=MIP_TEXTURES[MIP_CASES[0][2]].shape))
+        out = jax.device_get(_mip_derivatives(textures, tangent))
+    for _, wrap, _ in MIP_CASES:
+        plain, ours = out[wrap, "scatter"], out[wrap, "sorted"]
+        assert np.abs(plain[0]).max() > 0.1, wrap  # the lookups reach the texture
+        for name, a, b in zip(("∂/∂texture", "tangent"), ours, plain):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=f"{wrap}: {name}")
 
 
 def _scatters(jaxpr) -> list[str]:

@@ -67,8 +67,9 @@ def test_dot_and_matvec_are_the_products():
     rng = np.random.default_rng(1)
     a, b, m = rng.normal(size=(5, 3)), rng.normal(size=(5, 3)), rng.normal(size=(5, 2, 3))
     # Batched by broadcasting and under vmap (as the renderer calls them): the same.
-    both = jax.jit(lambda a, b, m: (dot(a, b), matvec(m, a), jax.vmap(dot)(a, b)))
-    by_broadcast, products, by_vmap = (np.asarray(r) for r in both(a, b, m))
+    both = jax.jit(lambda a, b, m: (dot(a, b), matvec(m, a), jax.vmap(dot)(a, b), matvec(m, a, b)))
+    by_broadcast, products, by_vmap, offset = (np.asarray(r) for r in both(a, b, m))
     np.testing.assert_allclose(by_broadcast, np.einsum("bi,bi->b", a, b), rtol=1e-13)
     np.testing.assert_allclose(products, np.einsum("bij,bj->bi", m, a), rtol=1e-13)
+    np.testing.assert_allclose(offset, np.einsum("bij,bj->bi", m, a - b), rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(by_vmap, by_broadcast, rtol=1e-15)
