@@ -121,7 +121,14 @@ def _sorted_form(table, index, weights):
     return jnp.sum(weights[..., None] * rows, axis=(-3, -2))
 
 
-_FORMS = {"scatter": _scatter_form, "sorted": _sorted_form}
+def in_form(image_gradient: str, scatter_form, sorted_form, *args):
+    """`scatter_form(*args)` or `sorted_form(*args)`, one value's two formulations, as `image_gradient` says.
+
+    `"auto"`: the scatter form on CPU and the sorted one elsewhere, chosen when the program is lowered.
+    """
+    if image_gradient == "auto":
+        return lax.platform_dependent(*args, cpu=scatter_form, default=sorted_form)
+    return {"scatter": scatter_form, "sorted": sorted_form}[image_gradient](*args)
 
 
 def window_tangent(
@@ -140,6 +147,4 @@ def window_tangent(
     """
     table = extended(image, wrap)
     index = jnp.stack([row + LOW, col + LOW], axis=-1)
-    if image_gradient == "auto":
-        return lax.platform_dependent(table, index, weights, cpu=_scatter_form, default=_sorted_form)
-    return _FORMS[image_gradient](table, index, weights)
+    return in_form(image_gradient, _scatter_form, _sorted_form, table, index, weights)

@@ -21,7 +21,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import as_shaped, check_option, float_dtype
 from ._coords import uv_to_pixel
-from ._cotangent import LOW, extended, gather_windows, shifted_rows, sorted_rows, window_tangent
+from ._cotangent import LOW, extended, gather_windows, in_form, shifted_rows, sorted_rows, window_tangent
 
 # Keys' cubic convolution parameter. a = −½ is Catmull-Rom, the only Keys
 # kernel that reproduces quadratics (Keys 1981), and the kernel of
@@ -140,15 +140,8 @@ def _slices_jvp(length, image_gradient, primals, tangents):
     value = _slices(buffer, index, length, image_gradient)
     if isinstance(tangents[0], SymbolicZero):
         return value, jnp.zeros_like(value)
-    forms = {
-        "scatter": functools.partial(_gather_slices, length=length),
-        "sorted": functools.partial(_sorted_slices, length=length),
-    }
-    if image_gradient == "auto":
-        return value, lax.platform_dependent(
-            tangents[0], index, cpu=forms["scatter"], default=forms["sorted"]
-        )
-    return value, forms[image_gradient](tangents[0], index)
+    scatter, sorted_ = (functools.partial(f, length=length) for f in (_gather_slices, _sorted_slices))
+    return value, in_form(image_gradient, scatter, sorted_, tangents[0], index)
 
 
 def take_slices(buffer, index, length: int, image_gradient: str = "scatter"):
