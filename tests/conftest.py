@@ -8,10 +8,21 @@ float32 outputs (see `tests/helpers.py:assert_dtype`).
 
 import os
 
-# XLA's CPU backend at optimization level 0 (no LLVM optimization passes) for
-# the tests: their programs are small and run once or twice, so compiling
-# them is most of the suite's time, and running them unoptimized costs little.
-os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
+# XLA's CPU backend at optimization level 0 (no LLVM optimization passes) and
+# with its classic loop emitters rather than the MLIR fusion emitters, for the
+# tests: their programs are small and run once or twice, so compiling them is
+# most of the suite's time, and running them unoptimized costs little. The
+# classic emitters compile about 2.5× faster (the DLT's program 2.0 → 0.8 s,
+# its gradient 4.9 → 2.0 s); the HLO, and so every value up to rounding, is
+# the same. The scripts of `background` tests inherit them; the benchmarks run
+# with XLA's defaults.
+os.environ["XLA_FLAGS"] = " ".join(
+    [
+        os.environ.get("XLA_FLAGS", ""),
+        "--xla_backend_optimization_level=0",
+        "--xla_cpu_use_fusion_emitters=false",
+    ]
+).strip()
 
 import background
 import jax

@@ -5,6 +5,7 @@ interpreter with XLA_FLAGS=--xla_force_host_platform_device_count=4, beside
 the other tests (`tests/background.py`).
 """
 
+import os
 import pathlib
 import sys
 
@@ -15,7 +16,9 @@ SCRIPT = pathlib.Path(__file__).parent / "scripts" / "sharded_batch.py"
 
 
 def command(workdir):
-    env = {"XLA_FLAGS": "--xla_force_host_platform_device_count=4", "JAX_PLATFORMS": "cpu"}
+    # The test process's own XLA flags (conftest.py) kept, the device count added.
+    flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=4".strip()
+    env = {"XLA_FLAGS": flags, "JAX_PLATFORMS": "cpu"}
     return [sys.executable, str(SCRIPT)], env
 
 
