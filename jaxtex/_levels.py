@@ -127,16 +127,15 @@ class Level(eqx.Module):
 
     def _along_rows(self, starts, x0, tx, wrap, pairs):
         """Bilinear along each of the rows starting at `starts`: one value per row."""
-        buffer = self.mipmap.buffer
+        buffer, form = self.mipmap.buffer, self.mipmap.image_gradient
         if buffer.shape[1] == 1 and pairs:
             # One channel: each row's two taps are one gather of a (2, 1)
             # slice (docs/performance.md, "Texel pairs").
             col, tx = column_pair(x0, tx, self.width, wrap)
-            pairs = [take_pairs(buffer, start + col, self.mipmap.image_gradient) for start in starts]
+            pairs = [take_pairs(buffer, start + col, form) for start in starts]
             return [a + weighted(tx, b - a) for a, b in pairs]
         # Several channels: a gather per tap (docs/performance.md, "Texel pairs").
         cols = tap_pair(x0, self.width, wrap)
-        form = self.mipmap.image_gradient
         taps = [[take_rows(buffer, start + col, form) for col in cols] for start in starts]
         return [weighted(1 - tx, a) + weighted(tx, b) for a, b in taps]
 
