@@ -425,8 +425,8 @@ def ewa_facts(rows):
         target = f" (target ≤ 30×: {'meets it' if r['ratio_cpu'] <= 30 else 'misses it'})" if a == 8 else ""
         out.append(
             f"- EWA, max_anisotropy {a}: static bound `ewa_tap_count({a})` = {jaxtex.ewa_tap_count(a)} texel "
-            f"taps per lookup ({jaxtex.ewa_tap_count(a) // 8} trilinear probes; probe pairs that no pixel "
-            f"of a block needs are skipped); **{r['ratio_cpu']:.1f}× bilinear** in CPU time{target}, "
+            f"taps per lookup ({jaxtex.ewa_tap_count(a) // 8} trilinear probes, of which each pixel runs "
+            f"its own 2K + 1, in tiles of like counts); **{r['ratio_cpu']:.1f}× bilinear** in CPU time{target}, "
             f"{r['ratio']:.1f}× wall, {r['ratio_pre']:.1f}× with `mipmap=` given."
         )
     # The cheapest filter without supersampling within 1 dB of the best, by reference.
@@ -685,8 +685,8 @@ def main():
             "exceeds 1 texel per pixel. Times are per megapixel of the whole output. "
             '"`mipmap=` given": the pyramid is built once outside the timed call (lookup cost only); '
             "otherwise `warp_backward` builds it on every call, its default. Taps: texel reads per output "
-            "pixel that the code evaluates at most (static: masked anisotropic and EWA probes included; "
-            "probes that no pixel of a block of rows needs are skipped at run time)."
+            "pixel that the code evaluates at most (static: the largest probe counts; at run time each "
+            "pixel runs its own count, in tiles of 256 pixels of like counts)."
         ),
         "",
     ]

@@ -8,8 +8,9 @@ The footprint comes as its four `entries` in texels of level 0
 import jax.numpy as jnp
 
 from ._footprint import column_norms_of_entries, log2_clamped, singular_values_of_entries
-from ._levels import Point, sum_while_needed, trilinear_at, trilinear_levels
+from ._levels import Point, trilinear_at, trilinear_levels
 from ._numerics import safe_divide, safe_sqrt
+from ._work import sum_over_counts
 
 ANISOTROPIC_AXES = ("columns", "singular")
 
@@ -71,11 +72,9 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     """GL anisotropic filtering: N trilinear probes (`probe_count`) at λ = log2(P_max/N) + lod_bias.
 
     The probes are spread evenly over the major axis (its full length, one
-    pixel's footprint), each weighted 1/N. The static loop runs up to
-    `max_anisotropy` probes, masks those past N, and skips probe k at run
-    time when no point of the batch has N > k, each probe nested in the
-    previous one's cond (`_levels.sum_while_needed`). All probes share
-    their two levels. Under magnification (P_max ≤ 1 texel) this is one
+    pixel's footprint), each weighted 1/N. Each point runs its own N
+    probes, at most `max_anisotropy` (static), in tiles of points of like N
+    (`_work.sum_over_counts`). All probes share their two levels. Under magnification (P_max ≤ 1 texel) this is one
     probe at level max(0, lod_bias): bilinear without a bias. `lod_bias`
     shifts the level as GL's bias does (EXT_texture_filter_anisotropic
     applies it to λ); it leaves N alone.
@@ -90,26 +89,26 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     lam = log2_clamped(safe_divide(p_max, count), lod_bias, mipmap.num_levels)
     height, width = mipmap.shapes[0]
     ax, ay = ax / width, ay / height  # in uv units
-    # One batch, not chunks of points of like N: with the probes' gathers per
-    # tap and nested conds, chunks did not pay (docs/performance.md, "Work classes").
     return probes_along_axis(mipmap, border, u, v, (ax, ay), count, lam, wrap=wrap,
                              max_anisotropy=max_anisotropy)  # fmt: skip
 
 
 def probes_along_axis(mipmap, border, u, v, axis, count, lam, *, wrap, max_anisotropy):
-    """The mean of `count` trilinear probes at level `lam` along the major `axis` (ax, ay), in uv units."""
-    ax, ay = axis
-    levels = trilinear_levels(mipmap, lam)
+    """The mean of `count` trilinear probes at level `lam` along the major `axis` (ax, ay), in uv units.
 
-    def probe(k):
-        active = k < count
+    Each point runs its own count of probes, tile by tile of like counts
+    (`_work.sum_over_counts`).
+    """
+
+    def probe(k, point):
+        u, v, ax, ay, count, lam = point
         offset = safe_divide(k + 0.5, count) - 0.5
-        point = Point.wrapped(u + offset * ax, v + offset * ay, wrap)
         # A gather per tap, not per texel pair, even with one channel
-        # (docs/performance.md, "Work classes").
-        value = trilinear_at(levels, point, wrap, border, pairs=False)
-        return jnp.where(active[..., None], value, 0.0)
+        # (docs/performance.md, "Work in tiles").
+        wrapped = Point.wrapped(u + offset * ax, v + offset * ay, wrap)
+        return trilinear_at(trilinear_levels(mipmap, lam), wrapped, wrap, border, pairs=False)
 
-    zero = jnp.zeros(u.shape + (mipmap.channels,), mipmap.buffer.dtype)
-    # Probe 0 too runs in a `lax.cond` (docs/performance.md, "Work in lax.cond").
-    return sum_while_needed(probe, count, max_anisotropy, zero) / count[..., None]
+    ax, ay = axis
+    points = (u, v, ax, ay, count, lam)
+    total = sum_over_counts(probe, count.astype(jnp.int32), points, max_anisotropy)
+    return total / count[..., None]

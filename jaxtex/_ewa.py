@@ -43,9 +43,10 @@ import numpy as np
 
 from ._anisotropic import major_axis
 from ._checks import check_positive_int
-from ._levels import Point, sum_while_needed, trilinear_at, trilinear_levels
+from ._levels import Point, trilinear_at, trilinear_levels
 from ._numerics import safe_divide, safe_sqrt
 from ._sampling import weighted
+from ._work import sum_over_counts
 
 # The pixel filter's standard deviation, in pixels: that of the one-pixel
 # box, 1/√12, so that EWA has the box's second moments (pbrt's α = 2 is
@@ -113,10 +114,9 @@ def ewa(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, lod_bias):
     `lod_bias` scales the footprint by 2^lod_bias before anything is chosen
     (a bias of 1 on J is no bias on 2J); the probe bound holds for any bias.
     Up to `ewa_probe_bound(max_anisotropy)` probe pairs run around the
-    centre probe, those past each point's K masked; pair k runs, in a cond
-    nested in pair k − 1's, only while some point of the batch has K ≥ k
-    (`_levels.sum_while_needed`: the work per point is its probe count, as
-    in anisotropic filtering). All probes share two levels.
+    centre probe; each point runs its own 2K + 1 probes, in tiles of like
+    counts (`_work.sum_over_counts`, as anisotropic filtering's probes).
+    All probes share two levels.
     """
     bound = ewa_probe_bound(max_anisotropy)
     scale = jnp.exp2(lod_bias)
@@ -128,26 +128,22 @@ def ewa(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, lod_bias):
     s1 = jnp.minimum(s1, jnp.finfo(s1.dtype).max ** 0.25)
     s2 = jnp.clip(s2, s1 / max_anisotropy, s1)  # clamp the eccentricity
     lam, count, sigma_w = probe_count(s1, s2, bound)
-    levels = trilinear_levels(mipmap, jnp.minimum(lam, mipmap.num_levels - 1))
     inverse_sum, inverse_spread = (jnp.asarray(x, u.dtype)[count] for x in _layout(bound))
     # One probe step along the major axis, in uv: σ_w / √M₂(K) texels along (ax, ay) / s₁.
     height, width = mipmap.shapes[0]
     step = safe_divide(sigma_w * inverse_spread, s1)
     du, dv = step * ax / width, step * ay / height
 
-    def probe(k):
-        # A gather per tap, as anisotropic filtering's probes (docs/performance.md, "Work classes").
-        point = Point.wrapped(u + k * du, v + k * dv, wrap)
-        return trilinear_at(levels, point, wrap, border, pairs=False)
-
-    def term(k):
-        """The centre probe (k = 0), or the pair of probes k steps either side of it."""
-        if k == 0:
-            return weighted(inverse_sum, probe(0))
+    def probe(j, point):
+        """Probe j of 2K + 1: the centre (j = 0), then k = 1, −1, 2, −2, … steps along the axis."""
+        u, v, du, dv, count, inverse_sum, lam = point
+        k = jnp.where(j % 2 == 1, (j + 1) // 2, -(j // 2))
         weight = jnp.exp(-0.5 * (EWA_REACH * safe_divide(k, count.astype(u.dtype))) ** 2)
-        weight = jnp.where(k <= count, weight * inverse_sum, 0.0)
-        return weighted(weight, probe(k) + probe(-k))
+        # A gather per tap, as anisotropic filtering's probes (docs/performance.md, "Work in tiles").
+        wrapped = Point.wrapped(u + k * du, v + k * dv, wrap)
+        value = trilinear_at(trilinear_levels(mipmap, lam), wrapped, wrap, border, pairs=False)
+        return weighted(weight * inverse_sum, value)
 
-    zero = jnp.zeros(u.shape + (mipmap.channels,), mipmap.buffer.dtype)
-    # Term k runs while some point has K ≥ k, each in a cond nested in the last's.
-    return sum_while_needed(term, count + 1, bound + 1, zero)
+    # Each point runs its own 2K + 1 probes, tile by tile of like counts.
+    points = (u, v, du, dv, count, inverse_sum, jnp.minimum(lam, mipmap.num_levels - 1))
+    return sum_over_counts(probe, 2 * count + 1, points, 2 * bound + 1)

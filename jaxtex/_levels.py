@@ -15,7 +15,6 @@ Written for arrays of any leading shape (uv `(..., 2)`, per-point levels
 `warp_backward` on whole blocks of pixels.
 """
 
-import functools
 
 import equinox as eqx
 import jax
@@ -251,35 +250,10 @@ def trilinear_at(levels, point, wrap, border, *, pairs=True):
 def where_needed(needed, branch, zero):
     """`branch()` where some point needs it, else `zero` — skipped at run time when none does.
 
-    Probes and scan lines past every point's own count are masked anyway;
-    `lax.cond` on "any point needs it" saves their work for the whole batch
-    (a block of a warp, a `sample_mipmap` call), keeping results, jit, vmap
-    (where it becomes a select) and reverse-mode gradients unchanged.
+    In the `lax.cond`, XLA computes the branch's operands once instead of
+    fusing them into its texel gathers (docs/performance.md, "Work in
+    lax.cond"); results, jit, vmap (where it becomes a select) and
+    reverse-mode gradients are unchanged.
     """
     return jax.lax.cond(jnp.any(needed), branch, lambda: zero)
 
-
-def sum_while_needed(term, count, steps, zero):
-    """Σ_k term(k) for k < `steps`, each term run only while some point has `count` > k.
-
-    The points that need term k, those with count > k, shrink as k grows,
-    so once no point needs term k none needs a later one: each term runs in
-    a `lax.cond` nested in the previous one's, and a chunk whose largest
-    count is n runs n terms and n + 1 conds, where a flat loop of
-    `where_needed` would run `steps` conds (docs/performance.md, "Work
-    classes"). The sum runs in the order of k, as that flat loop's does:
-    the same values. Term 0 too runs in a cond (docs/performance.md, "Work
-    in lax.cond").
-    """
-
-    def from_term(k, total):
-        total = total + term(k)
-        if k + 1 == steps:
-            return total
-        return jax.lax.cond(jnp.any(count > k + 1), functools.partial(from_term, k + 1), _same, total)
-
-    return jax.lax.cond(jnp.any(count > 0), functools.partial(from_term, 0), _same, zero)
-
-
-def _same(x):
-    return x

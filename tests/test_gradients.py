@@ -17,6 +17,7 @@ import pytest
 
 import jaxtex
 from jaxtex import _sampling
+from jaxtex._work import TILE
 
 HEIGHT, WIDTH, CHANNELS = 4, 5, 3
 RNG = np.random.default_rng(20)
@@ -189,5 +190,23 @@ def test_a_mip_warps_sorted_image_gradient_scatters_only_at_unique_indices():
             jaxtex.sample_mipmap(mipmap, MIP_UV, MIP_JACOBIAN, filter="anisotropic", max_anisotropy=2)
         )
 
-    scatters = _scatters(jax.make_jaxpr(jax.grad(anisotropic))(image))
-    assert scatters and all("unique_indices=True" in s for s in scatters)
+    # Besides the image's cotangent, the forward pass adds each chunk of probes into its tiles
+    # (`_work.sum_over_counts`): a tile at most once per probe k, not a contended scatter.
+    scatters = _scatter_adds(jax.make_jaxpr(jax.grad(anisotropic))(image).jaxpr)
+    tiles = [unique for shape, unique in scatters if len(shape) == 3 and shape[1] == TILE]
+    texels = [unique for shape, unique in scatters if not (len(shape) == 3 and shape[1] == TILE)]
+    assert tiles and texels and all(texels)
+
+
+def _scatter_adds(jaxpr) -> list[tuple[tuple[int, ...], bool]]:
+    """(operand shape, unique_indices) of each scatter-add in a jaxpr, nested ones included."""
+    found = []
+    for eqn in jaxpr.eqns:
+        if eqn.primitive.name == "scatter-add":
+            found.append((eqn.invars[0].aval.shape, eqn.params["unique_indices"]))
+        for param in eqn.params.values():
+            for sub in param if isinstance(param, (tuple, list)) else (param,):
+                sub = getattr(sub, "jaxpr", sub)  # a ClosedJaxpr's Jaxpr
+                if hasattr(sub, "eqns"):
+                    found += _scatter_adds(sub)
+    return found
