@@ -114,9 +114,9 @@ def ewa(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, lod_bias):
     `lod_bias` scales the footprint by 2^lod_bias before anything is chosen
     (a bias of 1 on J is no bias on 2J); the probe bound holds for any bias.
     Up to `ewa_probe_bound(max_anisotropy)` probe pairs run around the
-    centre probe; each point runs its own 2K + 1 probes, in tiles of like
-    counts (`_work.sum_over_counts`, as anisotropic filtering's probes).
-    All probes share two levels.
+    centre probe; each point runs its own K + 1 terms (the centre, then
+    the pairs), in tiles of like counts (`_work.sum_over_counts`, as
+    anisotropic filtering's probes). All probes share two levels.
     """
     bound = ewa_probe_bound(max_anisotropy)
     scale = jnp.exp2(lod_bias)
@@ -134,16 +134,22 @@ def ewa(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, lod_bias):
     step = safe_divide(sigma_w * inverse_spread, s1)
     du, dv = step * ax / width, step * ay / height
 
-    def probe(j, point):
-        """Probe j of 2K + 1: the centre (j = 0), then k = 1, −1, 2, −2, … steps along the axis."""
+    def term(k, point):
+        """The centre probe (k = 0), or the pair of probes k steps either side of it."""
         u, v, du, dv, count, inverse_sum, lam = point
-        k = jnp.where(j % 2 == 1, (j + 1) // 2, -(j // 2))
-        weight = jnp.exp(-0.5 * (EWA_REACH * safe_divide(k, count.astype(u.dtype))) ** 2)
-        # A gather per tap, as anisotropic filtering's probes (docs/performance.md, "Work in tiles").
-        wrapped = Point.wrapped(u + k * du, v + k * dv, wrap)
-        value = trilinear_at(trilinear_levels(mipmap, lam), wrapped, wrap, border, pairs=False)
-        return weighted(weight * inverse_sum, value)
+        levels = trilinear_levels(mipmap, lam)
 
-    # Each point runs its own 2K + 1 probes, tile by tile of like counts.
+        def probe(k):
+            # A gather per tap, as anisotropic filtering's probes (docs/performance.md, "Work in tiles").
+            wrapped = Point.wrapped(u + k * du, v + k * dv, wrap)
+            return trilinear_at(levels, wrapped, wrap, border, pairs=False)
+
+        weight = jnp.exp(-0.5 * (EWA_REACH * safe_divide(k, count.astype(u.dtype))) ** 2)
+        # Term 0's second probe is masked: XLA:CPU skips a select's unused
+        # side per point (docs/performance.md, "Work in tiles").
+        pair = probe(k) + jnp.where((k > 0)[..., None], probe(-k), 0)
+        return weighted(weight * inverse_sum, pair)
+
+    # Each point runs its own K + 1 terms, tile by tile of like counts.
     points = (u, v, du, dv, count, inverse_sum, jnp.minimum(lam, mipmap.num_levels - 1))
-    return sum_over_counts(probe, 2 * count + 1, points, 2 * bound + 1)
+    return sum_over_counts(term, count + 1, points, bound + 1)
