@@ -232,7 +232,8 @@ def _hit(camera: PinholeCamera, obj: SceneObject, pixel, ray=None) -> _Hit:
     origin, direction = _computed_once(camera.ray(pixel)) if ray is None else ray
     t, hit = _computed_once(_intersect(obj, origin, direction))
     point = _computed_once(origin + t * direction)
-    return _Hit(t * dot(direction, camera.world_from_camera[:, 2]), hit, obj.surface.uv(point), point)
+    uv = _computed_once(obj.surface.uv(point))
+    return _Hit(t * dot(direction, camera.world_from_camera[:, 2]), hit, uv, point)
 
 
 def _computed_once(x):
@@ -283,9 +284,10 @@ def _shade(scene: Scene, obj: SceneObject, pixel, hit: _Hit, direction, channels
     if bump is not None:
         b_u, b_v = height_gradient(bump, uv, wrap=material.wrap)
         p_u, p_v = surface.tangents(uv)
+        normal, p_u, p_v, b_u, b_v = _computed_once((normal, p_u, p_v, b_u, b_v))
         normal = bump_normal(normal, p_u, p_v, material.bump_scale * b_u, material.bump_scale * b_v)
     # Shade the side facing the viewer (the inside of an open cylinder, say).
-    normal = jnp.where(normal @ direction > 0, -normal, normal)
+    normal = jnp.where(dot(normal, direction) > 0, -normal, normal)
     colour = _texture_colour(material, uv, uv_of_pixel, pixel, channels, dtype)
     if scene.lights:
         to_lights = jnp.stack([light.to_light(point) for light in scene.lights])

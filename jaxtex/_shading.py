@@ -13,7 +13,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import as_shaped, float_dtype
 from ._deprecation import renamed_arguments
-from ._numerics import safe_divide, safe_norm, safe_normalize
+from ._numerics import dot, safe_divide, safe_norm, safe_normalize
 from ._sampling import sample
 
 
@@ -129,6 +129,6 @@ def bump_normal(
     n = safe_normalize(normal)
     cross = jnp.cross(p_u, p_v)
     area = safe_norm(cross)
-    s = jnp.where(cross @ n < 0, -1.0, 1.0)
+    s = jnp.where(dot(cross, n) < 0, -1.0, 1.0)
     offset = b_u * jnp.cross(n, p_v) - b_v * jnp.cross(n, p_u)
     return safe_normalize(n + s * safe_divide(offset, area))
