@@ -425,8 +425,9 @@ def ewa_facts(rows):
         target = f" (target ≤ 30×: {'meets it' if r['ratio_cpu'] <= 30 else 'misses it'})" if a == 8 else ""
         out.append(
             f"- EWA, max_anisotropy {a}: static bound `ewa_tap_count({a})` = {jaxtex.ewa_tap_count(a)} texel "
-            f"taps per lookup ({jaxtex.ewa_tap_count(a) // 8} trilinear probes, of which each pixel runs "
-            f"its own 2K + 1, in tiles of like counts); **{r['ratio_cpu']:.1f}× bilinear** in CPU time{target}, "
+            f"taps per lookup ({jaxtex.ewa_tap_count(a) // 8} trilinear probes, of which each pixel "
+            f"runs its own 2K + 1, in tiles of like counts); **{r['ratio_cpu']:.1f}× bilinear** in CPU "
+            f"time{target}, "
             f"{r['ratio']:.1f}× wall, {r['ratio_pre']:.1f}× with `mipmap=` given."
         )
     # The cheapest filter without supersampling within 1 dB of the best, by reference.

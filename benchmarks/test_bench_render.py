@@ -89,6 +89,17 @@ def check(problem, image):
 
 
 CASES = {effect: Case("jaxtex", _render(effect)) for effect in EFFECTS}
+BUMP = "bump map (texture)"
+
+
+def _bump_lookup_alone(p):
+    """The bump map's own lookup, `height_gradient`, at as many uv as the render shades the sphere at."""
+    uv = jnp.asarray(np.random.default_rng(2).random((SHAPE[0] * SHAPE[1], 2)), jnp.float32)
+    gradient = jax.jit(jax.vmap(lambda uv: jaxtex.height_gradient(p["height"], uv, wrap="repeat")))
+    return common.ready(gradient, uv)
+
+
+ALONE_CASES = {BASE: CASES[BASE], BUMP: CASES[BUMP], "bump lookup alone": Case("jaxtex", _bump_lookup_alone)}
 
 VIEW = (192, 256)
 FILTERS = ("bilinear", "trilinear")
@@ -171,6 +182,11 @@ def main():
     cases = {name: case for name, case in CASES.items() if not args.quick or name in QUICK}
     title = f"{SHAPE[0]}×{SHAPE[1]} pixels: a textured sphere over a textured plane, one point light"
     lines = common.compare(title, problem(), cases, check, rounds=args.rounds, baseline=BASE, unit="base")
+    title = "The bump map's lookup alone against what it adds to the render"
+    note = (f"`height_gradient` (four bilinear taps of the height texture) at {SHAPE[0] * SHAPE[1]} uv, as "
+            "many as the render shades the sphere at (every pixel: the nearest object is picked after).")
+    lines += [""] + common.compare(title, problem(), ALONE_CASES, lambda p, out: {}, rounds=args.rounds,
+                                   baseline=BASE, unit="base", note=note)  # fmt: skip
     view = view_problem()
     plane = np.asarray(VIEW_CASES["render plane, bilinear"].build(view)())
     warped = np.asarray(VIEW_CASES["warp_backward, bilinear"].build(view)())

@@ -74,10 +74,11 @@ def anisotropic(mipmap, u, v, footprint, *, wrap, border, max_anisotropy, axes, 
     The probes are spread evenly over the major axis (its full length, one
     pixel's footprint), each weighted 1/N. Each point runs its own N
     probes, at most `max_anisotropy` (static), in tiles of points of like N
-    (`_work.sum_over_counts`). All probes share their two levels. Under magnification (P_max ≤ 1 texel) this is one
-    probe at level max(0, lod_bias): bilinear without a bias. `lod_bias`
-    shifts the level as GL's bias does (EXT_texture_filter_anisotropic
-    applies it to λ); it leaves N alone.
+    (`_work.sum_over_counts`). All probes share their two levels. Under
+    magnification (P_max ≤ 1 texel) this is one probe at level
+    max(0, lod_bias): bilinear without a bias. `lod_bias` shifts the level
+    as GL's bias does (EXT_texture_filter_anisotropic applies it to λ); it
+    leaves N alone.
     """
     p_max, p_min, (ax, ay) = major_axis(footprint, axes)
     if max_anisotropy == 1:
