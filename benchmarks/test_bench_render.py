@@ -99,7 +99,40 @@ def _bump_lookup_alone(p):
     return common.ready(gradient, uv)
 
 
-ALONE_CASES = {BASE: CASES[BASE], BUMP: CASES[BUMP], "bump lookup alone": Case("jaxtex", _bump_lookup_alone)}
+def _displacement_alone(p):
+    """The displaced sphere's own formulas: the ray march to its surface and its normal there, every pixel."""
+    sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
+    ys, xs = np.mgrid[: SHAPE[0], : SHAPE[1]]
+    pixels = jnp.asarray(np.stack([xs.ravel(), ys.ravel()], axis=-1), jnp.float32)
+
+    def pixel(camera, xy):
+        origin, direction = camera.ray(xy)
+        t, hit = jaxtex.intersect_displaced(sphere, ripple, 0.031, origin, direction)
+        uv = sphere.uv(origin + t * direction)
+        return jnp.where(hit, 1.0, 0.0) * jaxtex.displaced_normal(sphere, ripple, uv)
+
+    march = jax.jit(jax.vmap(pixel, in_axes=(None, 0)))
+    return common.ready(march, p["camera"], pixels)
+
+
+def alone_check(problem, out):
+    """A render's image (`check`), or an effect's values alone: finite, one per pixel, not all zero."""
+    if isinstance(out, np.ndarray) or getattr(out, "ndim", 0) == 3:
+        return check(problem, out)
+    leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(out)]
+    assert all(x.shape[0] == SHAPE[0] * SHAPE[1] and np.all(np.isfinite(x)) for x in leaves)
+    assert any(np.any(x != 0) for x in leaves)
+    return {}
+
+
+DISPLACEMENT = "displacement"
+ALONE_CASES = {
+    BASE: CASES[BASE],
+    BUMP: CASES[BUMP],
+    "bump lookup alone": Case("jaxtex", _bump_lookup_alone),
+    DISPLACEMENT: CASES[DISPLACEMENT],
+    "displacement march and normal alone": Case("jaxtex", _displacement_alone),
+}
 
 VIEW = (192, 256)
 FILTERS = ("bilinear", "trilinear")
@@ -174,6 +207,12 @@ def test_render_against_the_warp(bench, view, name):
     bench(VIEW_CASES[name], view, view_check, 10)
 
 
+@pytest.mark.benchmark(group="effects alone")
+@pytest.mark.parametrize("name", [name for name in ALONE_CASES if name not in CASES])
+def test_effect_alone(bench, scene, name):
+    bench(ALONE_CASES[name], scene, alone_check, 10)
+
+
 QUICK = (BASE, "bump map (texture)", "trilinear filtering")  # --quick's cases (each one compiles)
 
 
@@ -182,10 +221,11 @@ def main():
     cases = {name: case for name, case in CASES.items() if not args.quick or name in QUICK}
     title = f"{SHAPE[0]}×{SHAPE[1]} pixels: a textured sphere over a textured plane, one point light"
     lines = common.compare(title, problem(), cases, check, rounds=args.rounds, baseline=BASE, unit="base")
-    title = "The bump map's lookup alone against what it adds to the render"
-    note = (f"`height_gradient` (four bilinear taps of the height texture) at {SHAPE[0] * SHAPE[1]} uv, as "
-            "many as the render shades the sphere at (every pixel: the nearest object is picked after).")
-    lines += [""] + common.compare(title, problem(), ALONE_CASES, lambda p, out: {}, rounds=args.rounds,
+    title = "Bump and displacement: the effect's own lookup or formulas alone, against the render"
+    note = (f"At {SHAPE[0] * SHAPE[1]} pixels, as many as the render shades the sphere at (every pixel: the "
+            "nearest object is picked after): `height_gradient` (four bilinear taps of the height texture), "
+            "and `intersect_displaced` (64 march steps, 10 bisections) with `displaced_normal`.")
+    lines += [""] + common.compare(title, problem(), ALONE_CASES, alone_check, rounds=args.rounds,
                                    baseline=BASE, unit="base", note=note)  # fmt: skip
     view = view_problem()
     plane = np.asarray(VIEW_CASES["render plane, bilinear"].build(view)())
