@@ -45,10 +45,14 @@ def sum_over_counts(term, count, operands, steps):
     `(tiles, TILE, C)`; terms past a point's count are masked here. `count`
     (int32) and the leaves of `operands` share their leading shape S, and
     the result is `S + (C,)`. The term must be finite at every point (the
-    tiles are padded with copies of the last point).
+    tiles are padded with copies of the last point). At most `TILE` points
+    are summed in place (`_in_order`), the term then called on shape S.
     """
     shape = count.shape
     size = math.prod(shape)
+    count = jnp.clip(count, 0, steps).astype(jnp.int32)
+    if size <= TILE:
+        return _in_order(term, count, operands, steps)
     tiles = -(-size // TILE)
 
     def tiled(x, **pad):
@@ -56,7 +60,7 @@ def sum_over_counts(term, count, operands, steps):
         x = jnp.pad(x, [(0, tiles * TILE - size)] + [(0, 0)] * (x.ndim - 1), **pad)
         return x.reshape((tiles, TILE) + x.shape[1:])
 
-    count = tiled(jnp.clip(count, 0, steps).astype(jnp.int32))  # padded points have none
+    count = tiled(count)  # padded points have none
     operands = jax.tree_util.tree_map(functools.partial(tiled, mode="edge"), operands)
     plan = _Plan.of(count, steps)
     k0 = jnp.zeros((tiles, TILE), jnp.int32)
@@ -77,6 +81,27 @@ def sum_over_counts(term, count, operands, steps):
 
     total = jax.lax.cond(plan.holds(0), functools.partial(from_chunk, 0), _same, zero)
     return total.reshape((tiles * TILE,) + out.shape[2:])[:size].reshape(shape + out.shape[2:])
+
+
+def _in_order(term, count, operands, steps):
+    """One tile's worth of points or fewer (a point of a vmapped render, say): term k runs for all of them.
+
+    The chunks of `sum_over_counts` are then the terms themselves: term k
+    runs in a cond nested in term k − 1's while some point has count > k,
+    with no gather or scatter (tiling one point into a tile of 256 would
+    run 256 points' work per point under `jax.vmap`).
+    """
+    k0 = jnp.zeros(count.shape, jnp.int32)
+    out = jax.eval_shape(term, k0, operands)
+
+    def from_term(k, total):
+        total = total + jnp.where((k < count)[..., None], term(k0 + k, operands), 0)
+        if k + 1 == steps:
+            return total
+        return jax.lax.cond(jnp.any(count > k + 1), functools.partial(from_term, k + 1), _same, total)
+
+    zero = jnp.zeros(out.shape, out.dtype)
+    return jax.lax.cond(jnp.any(count > 0), functools.partial(from_term, 0), _same, zero)
 
 
 class _Plan:

@@ -183,16 +183,20 @@ def test_a_mip_warps_sorted_image_gradient_scatters_only_at_unique_indices():
     assert "platform_index" in str(jaxpr("auto", 0))
     assert "sort" not in re.findall(r"= ([\w-]+)\[", str(jaxpr("sorted", 1)))
 
-    # The pyramid's own option, through sample_mipmap, on every probe of an anisotropic lookup.
-    def anisotropic(texture):
+    # The pyramid's own option, through sample_mipmap, on every probe of an anisotropic lookup, at
+    # more points than a tile holds (their probes run in tiles) and at fewer (in place).
+    def anisotropic(texture, copies):
         mipmap = jaxtex.build_mipmap(texture).with_image_gradient("sorted")
-        return jnp.sum(
-            jaxtex.sample_mipmap(mipmap, MIP_UV, MIP_JACOBIAN, filter="anisotropic", max_anisotropy=2)
-        )
+        uv, jacobian = np.tile(MIP_UV, (copies, 1)), np.tile(MIP_JACOBIAN, (copies, 1, 1))
+        return jnp.sum(jaxtex.sample_mipmap(mipmap, uv, jacobian, filter="anisotropic", max_anisotropy=2))
+
+    few = _scatter_adds(jax.make_jaxpr(jax.grad(anisotropic), static_argnums=1)(image, 1).jaxpr)
+    assert few and all(unique for _, unique in few)
 
     # Besides the image's cotangent, the forward pass adds each chunk of probes into its tiles
     # (`_work.sum_over_counts`): a tile at most once per probe k, not a contended scatter.
-    scatters = _scatter_adds(jax.make_jaxpr(jax.grad(anisotropic))(image).jaxpr)
+    copies = TILE // len(MIP_UV) + 1
+    scatters = _scatter_adds(jax.make_jaxpr(jax.grad(anisotropic), static_argnums=1)(image, copies).jaxpr)
     tiles = [unique for shape, unique in scatters if len(shape) == 3 and shape[1] == TILE]
     texels = [unique for shape, unique in scatters if not (len(shape) == 3 and shape[1] == TILE)]
     assert tiles and texels and all(texels)

@@ -85,3 +85,12 @@ def test_counts_past_the_steps_are_clipped_and_gradients_are_the_loops():
     flat = jax.grad(loss(_flat), argnums=(0, 1))(X, Y)
     for a, b in zip(tiled, flat):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=1e-14)
+
+
+def test_a_point_at_a_time_under_vmap_is_the_loop_too():
+    # A vmapped render samples one point at a time: no tile of 256 around each point.
+    points = jax.vmap(lambda x, y, n: sum_over_counts(_term, n, (x, y), STEPS))
+    x, y, count = X.reshape(-1)[:700], Y.reshape(-1)[:700], COUNT.reshape(-1)[:700]
+    np.testing.assert_array_equal(np.asarray(jax.jit(points)(x, y, count)), np.asarray(_flat(x, y, count)))
+    jaxpr = str(jax.make_jaxpr(points)(x, y, count))
+    assert "scatter" not in jaxpr and "sort" not in jaxpr
