@@ -15,8 +15,9 @@ counts' sum instead:
   chunks of as many pairs as there are tiles, so that one chunk is the work
   of one term over the whole batch;
 - chunk c gathers its pairs' tiles, evaluates the term at each pair's k,
-  and adds the values into their tiles (one scatter of whole tiles); it runs
-  in a `lax.cond` nested in chunk c − 1's, only while chunk c holds pairs.
+  and adds the values into their tiles (one scatter of whole tiles); the
+  chunks run in a `lax.fori_loop`, each in a `lax.cond` that skips it when
+  it holds no pair, so the term is compiled once, not once per chunk.
 
 A batch whose tiles' counts sum to s tiles' worth runs ⌈s / tiles⌉ chunks,
 against the largest count's. Each point's terms are added in the order of
@@ -73,13 +74,10 @@ def sum_over_counts(term, count, operands, steps):
         keep = (k[:, None] < count[at])[..., None]  # also drops the slots past the last pair
         return total.at[at].add(jnp.where(keep, value, 0), indices_are_sorted=False)
 
-    def from_chunk(c, total):
-        total = chunk(c, total)
-        if c + 1 == steps:
-            return total
-        return jax.lax.cond(plan.holds(c + 1), functools.partial(from_chunk, c + 1), _same, total)
+    def body(c, total):
+        return jax.lax.cond(plan.holds(c), chunk, lambda c, total: total, c, total)
 
-    total = jax.lax.cond(plan.holds(0), functools.partial(from_chunk, 0), _same, zero)
+    total = jax.lax.fori_loop(0, steps, body, zero)
     return total.reshape((tiles * TILE,) + out.shape[2:])[:size].reshape(shape + out.shape[2:])
 
 
