@@ -72,7 +72,7 @@ def sum_over_counts(term, count, operands, steps):
         at, k = plan.pairs(c)
         value = term(jnp.broadcast_to(k[:, None], k0.shape), _gather(operands, at))
         keep = (k[:, None] < count[at])[..., None]  # also drops the slots past the last pair
-        return total.at[at].add(jnp.where(keep, value, 0), indices_are_sorted=False)
+        return total.at[at].add(jnp.where(keep, value, 0))
 
     def body(c, total):
         return jax.lax.cond(plan.holds(c), chunk, lambda c, total: total, c, total)
@@ -85,28 +85,27 @@ def _in_order(term, count, operands, steps):
     """One tile's worth of points or fewer (a point of a vmapped render, say): term k runs for all of them.
 
     The chunks of `sum_over_counts` are then the terms themselves: term k
-    runs in a cond nested in term k − 1's while some point has count > k,
-    with no gather or scatter (tiling one point into a tile of 256 would
-    run 256 points' work per point under `jax.vmap`).
+    runs in a cond of the same loop where some point has count > k, with no
+    gather or scatter (tiling one point into a tile of 256 would run 256
+    points' work per point under `jax.vmap`).
     """
     k0 = jnp.zeros(count.shape, jnp.int32)
     out = jax.eval_shape(term, k0, operands)
 
-    def from_term(k, total):
-        total = total + jnp.where((k < count)[..., None], term(k0 + k, operands), 0)
-        if k + 1 == steps:
-            return total
-        return jax.lax.cond(jnp.any(count > k + 1), functools.partial(from_term, k + 1), _same, total)
+    def add(k, total):
+        return total + jnp.where((k < count)[..., None], term(k0 + k, operands), 0)
 
-    zero = jnp.zeros(out.shape, out.dtype)
-    return jax.lax.cond(jnp.any(count > 0), functools.partial(from_term, 0), _same, zero)
+    def body(k, total):
+        return jax.lax.cond(jnp.any(count > k), add, lambda k, total: total, k, total)
+
+    return jax.lax.fori_loop(0, steps, body, jnp.zeros(out.shape, out.dtype))
 
 
 class _Plan:
     """The sorted tiles and the offsets of each k's run of pairs in the flat list of (tile, k)."""
 
-    def __init__(self, order, starts, pairs):
-        self.order, self.starts, self.total = order, starts, pairs
+    def __init__(self, order, starts, total):
+        self.order, self.starts, self.total = order, starts, total
 
     @staticmethod
     def of(count, steps):
@@ -137,7 +136,3 @@ class _Plan:
 
 def _gather(operands, at):
     return jax.tree_util.tree_map(lambda x: x[at], operands)
-
-
-def _same(x):
-    return x
