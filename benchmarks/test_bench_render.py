@@ -38,6 +38,9 @@ def ripple(uv):
     return 0.03 * jnp.sin(20 * jnp.pi * uv[0]) * jnp.sin(10 * jnp.pi * uv[1])
 
 
+RIPPLE_BOUND = 0.031  # ≥ max |ripple|, the march's shell
+
+
 def problem():
     rng = np.random.default_rng(0)
     return dict(
@@ -55,7 +58,7 @@ def _effects(p):
         BASE: ({}, {}, 1),
         "specular": ({"specular": 0.5}, {}, 1),
         "bump map (texture)": ({"bump": p["height"], "bump_scale": 0.01}, {}, 1),
-        "displacement": ({"displacement_function": ripple, "displacement_bound": 0.031}, {}, 1),
+        "displacement": ({"displacement_function": ripple, "displacement_bound": RIPPLE_BOUND}, {}, 1),
         "environment reflection": ({"reflectivity": 0.5}, {"environment": p["sky"]}, 1),
         "trilinear filtering": ({"filter": "trilinear"}, {}, 1),
         "ewa filtering (max 8)": ({"filter": "ewa", "max_anisotropy": 8}, {}, 1),
@@ -107,7 +110,7 @@ def _displacement_alone(p):
 
     def pixel(camera, xy):
         origin, direction = camera.ray(xy)
-        t, hit = jaxtex.intersect_displaced(sphere, ripple, 0.031, origin, direction)
+        t, hit = jaxtex.intersect_displaced(sphere, ripple, RIPPLE_BOUND, origin, direction)
         uv = sphere.uv(origin + t * direction)
         return jnp.where(hit, 1.0, 0.0) * jaxtex.displaced_normal(sphere, ripple, uv)
 
