@@ -50,7 +50,7 @@ from ._filters import AbstractFilter, Bilinear, Nearest, Trilinear, resolve_filt
 from ._footprint import entries, texel_jacobian
 from ._levels import trilinear_levels
 from ._mipmap import MipMap, build_mipmap
-from ._numerics import safe_arctan2, safe_divide, safe_norm, safe_normalize
+from ._numerics import dot_kernel, safe_arctan2, safe_divide, safe_norm, safe_normalize
 from ._sampling import check_image, interpolate, sample, take_rows, weighted
 
 TWO_PI = 2 * math.pi
@@ -77,7 +77,7 @@ def reflect(d: Float[ArrayLike, "*batch 3"], n: Float[ArrayLike, "*batch 3"]) ->
     n = as_shaped("n", n, (3,), leading=True)
     dtype = float_dtype(d=d, n=n)
     d, n = jnp.broadcast_arrays(d.astype(dtype), n.astype(dtype))
-    return d - 2 * jnp.sum(d * n, axis=-1, keepdims=True) * n
+    return d - 2 * dot_kernel(d, n)[..., None] * n  # d · n once for its three consumers
 
 
 # --- Shared plumbing ----------------------------------------------------------------

@@ -107,6 +107,23 @@ def dot(a: Float[ArrayLike, "... n"], b: Float[ArrayLike, "... n"]) -> Float[Arr
     return sum(a[..., k] * b[..., k] for k in range(a.shape[-1]))
 
 
+def dot_kernel(a: Float[ArrayLike, "... n"], b: Float[ArrayLike, "... n"]) -> Float[Array, "..."]:
+    """a · b over the last axis, as a product with a vector of ones: computed once for all its consumers.
+
+    For a product that several consumers share, or that stands behind a
+    costly chain (a hit, a normal): as a sum of products (`dot`) XLA:CPU
+    fuses the chain into, and recomputes it in, each consumer, and as
+    `jnp.sum(a * b, -1)` it runs the reduction in an XNNPACK kernel of its
+    own, 0.3–0.6 ms for an image's 3-vectors. The product with ones is
+    rewritten into a reduction that XLA:CPU keeps in a loop kernel of its
+    own (docs/performance.md, "Reductions as kernels of their own").
+    """
+    a, b = jnp.asarray(a), jnp.asarray(b)
+    ab = a * b
+    # HIGHEST: a float32 dot may otherwise run in TF32 or bfloat16 passes on a GPU or TPU.
+    return jnp.dot(ab, jnp.ones(ab.shape[-1], ab.dtype), precision="highest")
+
+
 def matvec(
     m: Float[ArrayLike, "... m n"],
     v: Float[ArrayLike, "... n"],

@@ -13,7 +13,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import as_shaped, float_dtype
 from ._deprecation import renamed_arguments
-from ._numerics import dot, safe_divide, safe_norm, safe_normalize
+from ._numerics import dot, dot_kernel, safe_divide, safe_norm, safe_normalize
 from ._sampling import sample
 
 
@@ -69,9 +69,9 @@ def phong(
         reflected = jnp.maximum(n_dot_l, 0.0) * k_d
         if k_s is not None:
             r = 2 * n_dot_l * n - l_i
-            # R̂ · V̂ as a reduction, a kernel of its own: as a sum of products XLA fused the whole hit
-            # and normal into the power's loop (docs/performance.md, "Renders").
-            specular = jnp.where(n_dot_l > 0, _positive_power(jnp.sum(r * v), shininess), 0.0)
+            # R̂ · V̂ in a kernel of its own: as a sum of products XLA fused the whole hit and normal
+            # into the power's loop (`dot_kernel`).
+            specular = jnp.where(n_dot_l > 0, _positive_power(dot_kernel(r, v), shininess), 0.0)
             reflected = reflected + specular * jnp.broadcast_to(jnp.asarray(k_s), channels)
         colour = colour + intensity * reflected
     return colour
@@ -105,10 +105,13 @@ def height_gradient(
     dv = jnp.array([0, 1 / rows], uv.dtype)
     taps = jnp.stack([uv + du, uv - du, uv + dv, uv - dv])
     b = sample(height_field, taps, filter="bilinear", wrap=wrap)[:, 0].reshape(2, 2)
-    # The differences as a reduction, which XLA:CPU runs as a kernel of its own: the taps'
-    # interpolation is then computed once, where as sums it was fused into, and recomputed in, each
-    # consumer of the slopes (the bump normal's norm and its division; docs/performance.md, "Renders").
-    slopes = jnp.sum(b * jnp.array([[1.0, -1.0], [1.0, -1.0]], b.dtype), axis=-1)
+    # The differences as a product with a matrix, which XLA:CPU runs as a kernel of its own: the
+    # taps' interpolation is then computed once, where as differences it was fused into, and
+    # recomputed in, each consumer of the slopes (the bump normal's norm and its division), and as a
+    # reduction it ran in a slow XNNPACK kernel (docs/performance.md, "Reductions as kernels of
+    # their own").
+    differences = jnp.array([[1, 0], [-1, 0], [0, 1], [0, -1]], b.dtype)
+    slopes = jnp.dot(b.reshape(4), differences, precision="highest")  # HIGHEST: `dot_kernel`'s reason
     return slopes[0] * (cols / 2), slopes[1] * (rows / 2)
 
 

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxtex._numerics import arctan2_polynomial, dot, matvec, safe_arctan2
+from jaxtex._numerics import arctan2_polynomial, dot, dot_kernel, matvec, safe_arctan2
 
 
 def _ulps(approx, exact):
@@ -73,3 +73,16 @@ def test_dot_and_matvec_are_the_products():
     np.testing.assert_allclose(products, np.einsum("bij,bj->bi", m, a), rtol=1e-13)
     np.testing.assert_allclose(offset, np.einsum("bij,bj->bi", m, a - b), rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(by_vmap, by_broadcast, rtol=1e-15)
+
+
+def test_dot_kernel_is_the_product_and_differentiates():
+    rng = np.random.default_rng(2)
+    a, b = rng.normal(size=(5, 3)), rng.normal(size=(5, 3))
+    products = jax.jit(lambda a, b: (dot_kernel(a, b), jax.vmap(dot_kernel)(a, b), dot(a, b)))
+    by_broadcast, by_vmap, by_sum = (np.asarray(r) for r in products(a, b))
+    np.testing.assert_allclose(by_broadcast, np.einsum("bi,bi->b", a, b), rtol=1e-13)
+    np.testing.assert_allclose(by_vmap, by_broadcast, rtol=1e-15)
+    np.testing.assert_allclose(by_sum, by_broadcast, rtol=1e-13)
+    # ∂(a · b)/∂a = b, float64, and float32 stays float32.
+    np.testing.assert_allclose(jax.grad(lambda a: dot_kernel(a, b[0]))(a[0]), b[0], rtol=1e-15)
+    assert dot_kernel(a.astype(np.float32), b.astype(np.float32)).dtype == jnp.float32
