@@ -13,7 +13,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import as_shaped, float_dtype
 from ._deprecation import renamed_arguments
-from ._numerics import dot, dot_kernel, safe_divide, safe_norm, safe_normalize
+from ._numerics import dot, dot_kernel, safe_divide, safe_normalize, safe_sqrt
 from ._sampling import sample
 
 
@@ -142,7 +142,9 @@ def bump_normal(
     b_u, b_v = as_shaped("b_u", b_u, ()), as_shaped("b_v", b_v, ())
     n = safe_normalize(normal)
     cross = jnp.cross(p_u, p_v)
-    area = safe_norm(cross)
+    # The two norms by `dot_kernel`: each vector's squared length once, not fused into each entry's division.
+    area = safe_sqrt(dot_kernel(cross, cross))
     s = jnp.where(dot(cross, n) < 0, -1.0, 1.0)
     offset = b_u * jnp.cross(n, p_v) - b_v * jnp.cross(n, p_u)
-    return safe_normalize(n + s * safe_divide(offset, area))
+    bumped = n + s * safe_divide(offset, area)
+    return safe_divide(bumped, safe_sqrt(dot_kernel(bumped, bumped)))
