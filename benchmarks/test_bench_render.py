@@ -102,6 +102,20 @@ def _bump_lookup_alone(p):
     return common.ready(gradient, uv)
 
 
+def _bump_alone(p):
+    """The bump map's own work, the lookup and the formula: Blinn's normal from the slopes and the frame."""
+    sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
+    uv = jnp.asarray(np.random.default_rng(2).random((SHAPE[0] * SHAPE[1], 2)), jnp.float32)
+    points = jax.vmap(sphere.point)(uv)
+
+    def one(uv, point):
+        normal, p_u, p_v = sphere.frame(point, uv)
+        b_u, b_v = jaxtex.height_gradient(p["height"], uv, wrap="repeat")
+        return jaxtex.bump_normal(normal, p_u, p_v, 0.01 * b_u, 0.01 * b_v)
+
+    return common.ready(jax.jit(jax.vmap(one)), uv, points)
+
+
 def _displacement_alone(p):
     """The displaced sphere's own formulas: the ray march to its surface and its normal there, every pixel."""
     sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
@@ -133,6 +147,7 @@ ALONE_CASES = {
     BASE: CASES[BASE],
     BUMP: CASES[BUMP],
     "bump lookup alone": Case("jaxtex", _bump_lookup_alone),
+    "bump lookup and normal alone": Case("jaxtex", _bump_alone),
     DISPLACEMENT: CASES[DISPLACEMENT],
     "displacement march and normal alone": Case("jaxtex", _displacement_alone),
 }
@@ -227,7 +242,8 @@ def main():
     title = "Bump and displacement: the effect's own lookup or formulas alone, against the render"
     note = (f"At {SHAPE[0] * SHAPE[1]} pixels, as many as the render shades the sphere at (every pixel: the "
             "nearest object is picked after): `height_gradient` (four bilinear taps of the height texture), "
-            "and `intersect_displaced` (64 march steps, 10 bisections) with `displaced_normal`.")
+            "alone and with Blinn's normal (`bump_normal`, from the sphere's `frame` at the same uv), and "
+            "`intersect_displaced` (64 march steps, 10 bisections) with `displaced_normal`.")
     lines += [""] + common.compare(title, problem(), ALONE_CASES, alone_check, rounds=args.rounds,
                                    baseline=BASE, unit="base", note=note)  # fmt: skip
     view = view_problem()
