@@ -116,6 +116,35 @@ def _bump_alone(p):
     return common.ready(jax.jit(jax.vmap(one)), uv, points)
 
 
+def _sphere_footprints(p):
+    """The sphere's uv and screen-space Jacobian at every pixel of the scene, by the public API."""
+    sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
+    ys, xs = np.mgrid[: SHAPE[0], : SHAPE[1]]
+    pixels = jnp.asarray(np.stack([xs.ravel(), ys.ravel()], axis=-1), jnp.float32)
+
+    def uv_of_pixel(xy):
+        origin, direction = p["camera"].ray(xy)
+        t, _ = sphere.intersect(origin, direction)
+        return sphere.uv(origin + t * direction)
+
+    return jax.jit(jaxtex.uv_jacobian, static_argnums=0)(uv_of_pixel, pixels)
+
+
+def _mip_lookup_alone(filter, **options):
+    """A MIP filter's own work: the pyramid of the texture and the lookup at the sphere's footprints."""
+
+    def build(p):
+        uv, jac = _sphere_footprints(p)
+
+        def lookup(texture, uv, jac):
+            mipmap = jaxtex.build_mipmap(texture)
+            return jaxtex.sample_mipmap(mipmap, uv, jac, filter=filter, wrap="repeat", **options)
+
+        return common.ready(jax.jit(lookup), p["texture"], uv, jac)
+
+    return build
+
+
 def _displacement_alone(p):
     """The displaced sphere's own formulas: the ray march to its surface and its normal there, every pixel."""
     sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
@@ -143,6 +172,7 @@ def alone_check(problem, out):
 
 
 DISPLACEMENT = "displacement"
+TRILINEAR, EWA = "trilinear filtering", "ewa filtering (max 8)"
 ALONE_CASES = {
     BASE: CASES[BASE],
     BUMP: CASES[BUMP],
@@ -150,6 +180,10 @@ ALONE_CASES = {
     "bump lookup and normal alone": Case("jaxtex", _bump_alone),
     DISPLACEMENT: CASES[DISPLACEMENT],
     "displacement march and normal alone": Case("jaxtex", _displacement_alone),
+    TRILINEAR: CASES[TRILINEAR],
+    "trilinear pyramid and lookup alone": Case("jaxtex", _mip_lookup_alone("trilinear")),
+    EWA: CASES[EWA],
+    "ewa pyramid and lookup alone (max 8)": Case("jaxtex", _mip_lookup_alone("ewa", max_anisotropy=8)),
 }
 
 VIEW = (192, 256)
@@ -242,8 +276,10 @@ def main():
     title = "Bump and displacement: the effect's own lookup or formulas alone, against the render"
     note = (f"At {SHAPE[0] * SHAPE[1]} pixels, as many as the render shades the sphere at (every pixel: the "
             "nearest object is picked after): `height_gradient` (four bilinear taps of the height texture), "
-            "alone and with Blinn's normal (`bump_normal`, from the sphere's `frame` at the same uv), and "
-            "`intersect_displaced` (64 march steps, 10 bisections) with `displaced_normal`.")
+            "alone and with Blinn's normal (`bump_normal`, from the sphere's `frame` at the same uv); "
+            "`intersect_displaced` (64 march steps, 10 bisections) with `displaced_normal`; the MIP "
+            "filters' pyramid of the texture (`build_mipmap`, as the render builds it) and `sample_mipmap` "
+            "at the sphere's uv and screen-space Jacobian at every pixel.")
     lines += [""] + common.compare(title, problem(), ALONE_CASES, alone_check, rounds=args.rounds,
                                    baseline=BASE, unit="base", note=note)  # fmt: skip
     view = view_problem()
