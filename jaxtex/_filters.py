@@ -51,11 +51,15 @@ class AbstractFilter(eqx.Module):
 
     `name` is the filter's name in the string shorthand; `uses_footprint` says
     whether it reads the footprint (and the pyramid's levels past 0) — the
-    MIP filters — or only level 0.
+    MIP filters — or only level 0; `counts_probes`, whether its lookup runs
+    each point's own count of probes (`jaxtex._work.sum_over_counts`), which
+    pays on a whole block of points and not vmapped point by point (`render`
+    looks those up for a block at once).
     """
 
     name: eqx.AbstractClassVar[str]
     uses_footprint: eqx.AbstractClassVar[bool]
+    counts_probes: ClassVar[bool] = False
 
     @abc.abstractmethod
     def lookup(self, mipmap: MipMap, u: Array, v: Array, footprint, *, wrap: str, border: Array) -> Array:
@@ -181,6 +185,7 @@ class Anisotropic(AbstractFilter):
     axes: str = eqx.field(static=True, default="columns")
     name: ClassVar[str] = "anisotropic"
     uses_footprint: ClassVar[bool] = True
+    counts_probes: ClassVar[bool] = True
 
     def __check_init__(self):
         check_positive_int("max_anisotropy", self.max_anisotropy)
@@ -219,6 +224,7 @@ class EWA(AbstractFilter):
     lod_bias: Float[ArrayLike, ""] = 0.0
     name: ClassVar[str] = "ewa"
     uses_footprint: ClassVar[bool] = True
+    counts_probes: ClassVar[bool] = True
 
     def __check_init__(self):
         check_positive_int("max_anisotropy", self.max_anisotropy)

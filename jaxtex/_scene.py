@@ -256,42 +256,51 @@ def _projected(M, p):
     return [M[i, 0] * p[0] + M[i, 1] * p[1] + M[i, 2] for i in range(3)]
 
 
-def _texture_colour(material: Material, uv, footprint, channels, dtype):
-    """The material's colour at uv; `footprint()` gives (uv, J) where a MIP filter needs them."""
+def _texture_colour(material: Material, uv, texel, channels, dtype):
+    """The material's colour at uv; `texel` is its MIP-filtered texture there, where it has one."""
     colour = jnp.broadcast_to(material.colour.astype(dtype), (channels,))
     if material.texture is None:
         return colour
-    if not material.filter.uses_footprint:
+    if not _uses_footprint(material):
         # Level 0 only: no derivatives needed, none traced.
         tex = material.texture.level(0) if isinstance(material.texture, MipMap) else material.texture
         return colour * sample(tex, uv, filter=material.filter.name, wrap=material.wrap)
-    uv, jac = _computed_once(footprint())
-    texel = sample_mipmap(material.texture, uv, jac, filter=material.filter, wrap=material.wrap)
     return colour * texel
 
 
-def _footprint(camera: PinholeCamera, obj: SceneObject, pixel, hit: _Hit, tangents):
+def _uses_footprint(material: Material) -> bool:
+    return material.texture is not None and material.filter.uses_footprint
+
+
+def _mip_lookup(material: Material, footprint):
+    """The MIP-filtered texel at each footprint (uv, J): of one pixel, or of all of a block's at once."""
+    uv, jac = footprint
+    return sample_mipmap(material.texture, uv, jac, filter=material.filter, wrap=material.wrap)
+
+
+def _footprint(camera: PinholeCamera, obj: SceneObject, pixel, hit: _Hit):
     """uv and its exact screen-space Jacobian at `hit`, the footprint a MIP filter takes.
 
     A plane's uv is a homography of the pixel, differentiated as it stands;
     a displaced surface's is its march's, differentiated through it. Any
-    other surface's comes from its tangent plane at the hit, spanned by
-    `tangents` (`hit_uv_jacobian`): the forward-mode derivative of the
-    whole hit would run the ray and the intersection a second time,
-    linearized (docs/performance.md, "Renders").
+    other surface's comes from its tangent plane at the hit, spanned by the
+    tangents of its `frame` (`hit_uv_jacobian`; the shading's `frame` at the
+    same hit is the same computation, which XLA computes once): the
+    forward-mode derivative of the whole hit would run the ray and the
+    intersection a second time, linearized (docs/performance.md, "Renders").
     """
     if isinstance(obj.surface, Plane) or obj.material.displacement_height() is not None:
         return uv_jacobian(lambda p: _hit(camera, obj, p).uv, pixel)
     R, focal = camera.world_from_camera, camera.focal
     steps = (R[:, 0] / focal[0], R[:, 1] / focal[1])
     offset = hit.point - camera.center
-    return hit.uv, hit_uv_jacobian(tangents, offset, hit.depth, steps)
+    _, p_u, p_v = obj.surface.frame(hit.point, hit.uv)
+    return hit.uv, hit_uv_jacobian((p_u, p_v), offset, hit.depth, steps)
 
 
-def _shade(scene: Scene, obj: SceneObject, pixel, hit: _Hit, direction, channels, dtype):
-    """Colour of `obj` seen through `pixel` along `direction`, met at `hit` (nearest or not)."""
+def _shade(scene: Scene, obj: SceneObject, hit: _Hit, direction, texel, channels, dtype):
+    """Colour of `obj` seen along `direction`, met at `hit` (nearest or not); `texel`: `_texture_colour`."""
     surface, material = obj.surface, obj.material
-    camera = scene.camera
 
     uv, point = hit.uv, hit.point
     height = material.displacement_height()
@@ -306,9 +315,7 @@ def _shade(scene: Scene, obj: SceneObject, pixel, hit: _Hit, direction, channels
         normal = bump_normal(normal, p_u, p_v, material.bump_scale * b_u, material.bump_scale * b_v)
     # Shade the side facing the viewer (the inside of an open cylinder, say).
     normal = jnp.where(dot(normal, direction) > 0, -normal, normal)
-    colour = _texture_colour(
-        material, uv, lambda: _footprint(camera, obj, pixel, hit, (p_u, p_v)), channels, dtype
-    )
+    colour = _texture_colour(material, uv, texel, channels, dtype)
     if scene.lights:
         to_lights = jnp.stack([light.to_light(point) for light in scene.lights])
         intensity = jnp.stack([jnp.broadcast_to(light.intensity, (channels,)) for light in scene.lights])
@@ -355,8 +362,18 @@ def _prepare(scene: Scene) -> Scene:
 
 
 def render_pixel(scene: Scene, pixel: Float[ArrayLike, "2"]) -> Float[Array, " C"]:
-    """The colour of one pixel `(x, y)`: the nearest object's shading, or the background."""
+    """The colour of one pixel `(x, y)`: the nearest object's shading, or the background.
+
+    A MIP-filtered texture given as an image has its pyramid built here, as
+    `render` builds it (once per call: give a `MipMap` to reuse one; under
+    `jax.vmap` over pixels it is built once).
+    """
     pixel = as_shaped("pixel", as_float_array(pixel), (2,))
+    return _colour(_prepare(scene), pixel)
+
+
+def _colour(scene: Scene, pixel, texels=None) -> Float[Array, " C"]:
+    """`render_pixel`; `texels[k]`, where given, object k's MIP-filtered texel, looked up by the caller."""
     channels = _channels(scene)
     dtype = pixel.dtype
     # Each stage's result once (`_computed_once`): the ray, then per object its hit.
@@ -365,18 +382,54 @@ def render_pixel(scene: Scene, pixel: Float[ArrayLike, "2"]) -> Float[Array, " C
         background = sample_latlong(scene.environment, ray[1])
     else:
         background = jnp.broadcast_to(scene.background, (channels,)).astype(dtype)
-    if not scene.objects:
-        return background
     # The nearest hit by a running comparison (the first object wins a tie,
     # as argmin would) rather than argmin and a gather: selects, which fuse
     # into the loop over pixels (docs/performance.md, "Renders").
     nearest, colour = jnp.inf, background
-    for obj in scene.objects:
+    for k, obj in enumerate(scene.objects):
         hit = _hit(scene.camera, obj, pixel, ray)
+        texel = None if texels is None else texels[k]
+        if texel is None and _uses_footprint(obj.material):
+            texel = _mip_lookup(obj.material, _computed_once(_footprint(scene.camera, obj, pixel, hit)))
         closer = hit.hit & (hit.depth < nearest)
         nearest = jnp.where(closer, hit.depth, nearest)
-        colour = jnp.where(closer, _shade(scene, obj, pixel, hit, ray[1], channels, dtype), colour)
+        colour = jnp.where(closer, _shade(scene, obj, hit, ray[1], texel, channels, dtype), colour)
     return colour
+
+
+def _probe_footprints(scene: Scene, pixel):
+    """The footprint (uv, J) through `pixel` of each object whose filter counts its probes, else None."""
+    ray = _computed_once(scene.camera.ray(pixel))
+    return tuple(
+        _computed_once(_footprint(scene.camera, obj, pixel, _hit(scene.camera, obj, pixel, ray)))
+        if _uses_footprint(obj.material) and obj.material.filter.counts_probes
+        else None
+        for obj in scene.objects
+    )
+
+
+def _render_block(scene: Scene, xs, ys):
+    """`render_pixel` at each position (xs[i], ys[i]), vmapped.
+
+    A filter that runs each point's own count of probes (anisotropic, EWA)
+    looks up a block's footprints all at once, in one `sample_mipmap`, as
+    `warp_backward` looks up an image's: vmapped per pixel, its probe loop
+    became selects, and ran every probe for every pixel. Its footprints are
+    a first vmapped pass; the shading pass computes the same rays and hits,
+    which XLA computes once. The values are `render_pixel`'s. The other
+    filters are looked up in the one per-pixel pass: with every object's
+    hit computed before any shading, XLA fused even a scene without MIP
+    filters otherwise, and it took 1.2–1.3× longer.
+    """
+    pixels = lambda x, y: jnp.stack([x, y])  # noqa: E731
+    if not any(_uses_footprint(o.material) and o.material.filter.counts_probes for o in scene.objects):
+        return jax.vmap(lambda x, y: _colour(scene, pixels(x, y)))(xs, ys)
+    footprints = jax.vmap(lambda x, y: _probe_footprints(scene, pixels(x, y)))(xs, ys)
+    texels = tuple(
+        None if footprint is None else _mip_lookup(obj.material, footprint)
+        for obj, footprint in zip(scene.objects, footprints)
+    )
+    return jax.vmap(lambda x, y, t: _colour(scene, pixels(x, y), t))(xs, ys, texels)
 
 
 @compile_once(static=("shape", "supersample", "block_size"))
@@ -387,7 +440,10 @@ def render(
 
     `supersample=n` averages n×n rays per pixel at ((k + ½)/n − ½) offsets —
     anti-aliasing of edges and silhouettes, traced only when n > 1. Pixels
-    are processed `block_size` at a time (`jax.lax.map`), bounding memory.
+    are processed `block_size` at a time (`jax.lax.map`), bounding memory;
+    an anisotropic or EWA texture is looked up for a whole block at once,
+    each tile of pixels running its own count of probes, as in
+    `warp_backward` (the values are `render_pixel`'s).
     One program per scene structure and `shape`, `supersample`, `block_size`
     (static), compiled on the first call, also outside any jit; the scene's
     floats are traced (`jaxtex/_compile.py`).
@@ -407,17 +463,26 @@ def render(
     ys, xs = jnp.meshgrid(jnp.arange(height, dtype=dtype), jnp.arange(width, dtype=dtype), indexing="ij")
     xs, ys = xs.reshape(-1), ys.reshape(-1)
     offsets = (jnp.arange(supersample, dtype=dtype) + 0.5) / supersample - 0.5
-    sub = jnp.stack(jnp.meshgrid(offsets, offsets, indexing="xy"), axis=-1).reshape(-1, 2)
+    sub_x, sub_y = (d.reshape(-1) for d in jnp.meshgrid(offsets, offsets, indexing="xy"))
 
-    def shade(x, y):
-        pixel = jnp.stack([x, y])
+    def block(xs, ys):
         if supersample == 1:
-            return render_pixel(scene, pixel)
-        return jnp.mean(jax.vmap(lambda d: render_pixel(scene, pixel + d))(sub), axis=0)
+            return _render_block(scene, xs, ys)
+        # Every pixel's n × n rays in one block, averaged per pixel.
+        flat = (c[:, None] + d[None, :] for c, d in ((xs, sub_x), (ys, sub_y)))
+        colours = _render_block(scene, *(c.reshape(-1) for c in flat))
+        return jnp.mean(colours.reshape(xs.shape[0], sub_x.shape[0], -1), axis=1)
 
-    if xs.shape[0] <= block_size:
-        image = jax.vmap(shade)(xs, ys)  # one block: no loop around it
+    count = xs.shape[0]
+    if count <= block_size:
+        image = block(xs, ys)  # one block: no loop around it
     else:
-        image = jax.lax.map(lambda xy: shade(*xy), (xs, ys), batch_size=block_size)
+        # Blocks of `block_size` pixels in `jax.lax.map`, the last one padded with copies of the
+        # last pixel (computed and dropped), so that the block is compiled once.
+        blocks = -(-count // block_size)
+        pad = (0, blocks * block_size - count)
+        padded = tuple(jnp.pad(c, pad, mode="edge").reshape(blocks, -1) for c in (xs, ys))
+        image = jax.lax.map(lambda b: block(*b), padded)
+        image = image.reshape(blocks * block_size, -1)[:count]
     return image.reshape(height, width, -1)
 

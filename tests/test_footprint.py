@@ -348,8 +348,7 @@ def _tangent_plane_and_autodiff(obj, pixel):
     """(J from the tangent plane at the hit, J by jacfwd through ray, intersection and uv), hit."""
     hit = _hit(HIT_CAMERA, obj, pixel)
     autodiff = jaxtex.uv_jacobian(lambda p: _hit(HIT_CAMERA, obj, p).uv, pixel)[1]
-    tangents = obj.surface.frame(hit.point, hit.uv)[1:]
-    return _footprint(HIT_CAMERA, obj, pixel, hit, tangents)[1], autodiff, hit.hit
+    return _footprint(HIT_CAMERA, obj, pixel, hit)[1], autodiff, hit.hit
 
 
 @pytest.mark.parametrize("surface", ["sphere", "cylinder"])

@@ -183,3 +183,46 @@ def test_material_takes_the_filter_vocabulary():
         jaxtex.Material(filter="ewa", measure="gl")
     with pytest.raises(ValueError, match="not both"):
         jaxtex.Material(filter=jaxtex.EWA(), max_anisotropy=4)
+
+
+# --- probe filters looked up a block at a time ------------------------------------
+
+PROBE_SHAPE = (24, 32)  # 768 pixels: three tiles of `_work.TILE`, the tiled probe loop
+
+
+def _probe_scene(filter):
+    """A floor receding from the camera (footprints from round to 8:1) and a sphere, one probe filter."""
+    camera = jaxtex.PinholeCamera.look_at([0.0, -4.0, 1.0], [0.0, 0.0, 0.0], PROBE_SHAPE, fov_y=50.0)
+    material = jaxtex.Material(texture=TEXTURE, filter=filter, max_anisotropy=8)
+    floor = jaxtex.SceneObject(jaxtex.Plane([-4.0, -4.0, -1.0], [8.0, 0.0, 0.0], [0.0, 8.0, 0.0]), material)
+    sphere = jaxtex.SceneObject(jaxtex.Sphere([0.5, 0.0, 0.0], 0.8), material)
+    return jaxtex.Scene(camera, (sphere, floor), (LIGHT,), ambient=0.1)
+
+
+@pytest.mark.parametrize("filter", ["anisotropic", "ewa"])
+def test_probe_filters_looked_up_per_block_are_render_pixel(filter):
+    # `render` looks a probe filter up for a whole block (each tile of pixels its own count of
+    # probes); the values are those of `render_pixel` pixel by pixel, in one block and in
+    # `lax.map`'s blocks (the last one padded), float64.
+    s = _probe_scene(filter)
+    ys, xs = np.mgrid[: PROBE_SHAPE[0], : PROBE_SHAPE[1]]
+    pixels = jnp.asarray(np.stack([xs.ravel(), ys.ravel()], -1), jnp.float64)
+    expected = np.asarray(jax.jit(jax.vmap(jaxtex.render_pixel, in_axes=(None, 0)))(s, pixels))
+    expected = expected.reshape(PROBE_SHAPE + (3,))
+    one_block = np.asarray(jaxtex.render(s, PROBE_SHAPE))
+    blocks = np.asarray(jaxtex.render(s, PROBE_SHAPE, block_size=300))
+    assert np.ptp(expected) > 0.1 and np.all(np.isfinite(expected))
+    np.testing.assert_allclose(one_block, expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(blocks, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_supersampled_probe_filter_is_the_mean_of_its_rays():
+    s = _probe_scene("anisotropic")
+    ys, xs = np.mgrid[: PROBE_SHAPE[0], : PROBE_SHAPE[1]]
+    pixels = np.stack([xs.ravel(), ys.ravel()], -1).astype(np.float64)
+    offsets = np.array([[-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]])
+    rays = jnp.asarray((pixels[:, None, :] + offsets[None]).reshape(-1, 2))
+    colours = np.asarray(jax.jit(jax.vmap(jaxtex.render_pixel, in_axes=(None, 0)))(s, rays))
+    expected = colours.reshape(-1, 4, 3).mean(axis=1).reshape(PROBE_SHAPE + (3,))
+    image = np.asarray(jaxtex.render(s, PROBE_SHAPE, supersample=2))
+    np.testing.assert_allclose(image, expected, rtol=1e-12, atol=1e-12)
