@@ -273,13 +273,14 @@ def main():
     cases = {name: case for name, case in CASES.items() if not args.quick or name in QUICK}
     title = f"{SHAPE[0]}×{SHAPE[1]} pixels: a textured sphere over a textured plane, one point light"
     lines = common.compare(title, problem(), cases, check, rounds=args.rounds, baseline=BASE, unit="base")
-    title = "Bump and displacement: the effect's own lookup or formulas alone, against the render"
+    title = "Effects alone: each effect's own lookups and formulas, against the render"
     note = (f"At {SHAPE[0] * SHAPE[1]} pixels, as many as the render shades the sphere at (every pixel: the "
             "nearest object is picked after): `height_gradient` (four bilinear taps of the height texture), "
             "alone and with Blinn's normal (`bump_normal`, from the sphere's `frame` at the same uv); "
             "`intersect_displaced` (64 march steps, 10 bisections) with `displaced_normal`; the MIP "
             "filters' pyramid of the texture (`build_mipmap`, as the render builds it) and `sample_mipmap` "
-            "at the sphere's uv and screen-space Jacobian at every pixel.")
+            "at the sphere's uv and screen-space Jacobian at every pixel. What an effect adds to the render "
+            "is its row less the base's.")
     lines += [""] + common.compare(title, problem(), ALONE_CASES, alone_check, rounds=args.rounds,
                                    baseline=BASE, unit="base", note=note)  # fmt: skip
     view = view_problem()
