@@ -272,6 +272,11 @@ def _uses_footprint(material: Material) -> bool:
     return material.texture is not None and material.filter.uses_footprint
 
 
+def _counts_probes(material: Material) -> bool:
+    """A MIP-filtered texture whose filter runs each point's count of probes: looked up a block at a time."""
+    return _uses_footprint(material) and material.filter.counts_probes
+
+
 def _mip_lookup(material: Material, footprint):
     """The MIP-filtered texel at each footprint (uv, J): of one pixel, or of all of a block's at once."""
     uv, jac = footprint
@@ -402,7 +407,7 @@ def _probe_footprints(scene: Scene, pixel):
     ray = _computed_once(scene.camera.ray(pixel))
     return tuple(
         _computed_once(_footprint(scene.camera, obj, pixel, _hit(scene.camera, obj, pixel, ray)))
-        if _uses_footprint(obj.material) and obj.material.filter.counts_probes
+        if _counts_probes(obj.material)
         else None
         for obj in scene.objects
     )
@@ -421,15 +426,14 @@ def _render_block(scene: Scene, xs, ys):
     hit computed before any shading, XLA fused even a scene without MIP
     filters otherwise, and it took 1.2–1.3× longer.
     """
-    pixels = lambda x, y: jnp.stack([x, y])  # noqa: E731
-    if not any(_uses_footprint(o.material) and o.material.filter.counts_probes for o in scene.objects):
-        return jax.vmap(lambda x, y: _colour(scene, pixels(x, y)))(xs, ys)
-    footprints = jax.vmap(lambda x, y: _probe_footprints(scene, pixels(x, y)))(xs, ys)
+    if not any(_counts_probes(obj.material) for obj in scene.objects):
+        return jax.vmap(lambda x, y: _colour(scene, jnp.stack([x, y])))(xs, ys)
+    footprints = jax.vmap(lambda x, y: _probe_footprints(scene, jnp.stack([x, y])))(xs, ys)
     texels = tuple(
         None if footprint is None else _mip_lookup(obj.material, footprint)
         for obj, footprint in zip(scene.objects, footprints)
     )
-    return jax.vmap(lambda x, y, t: _colour(scene, pixels(x, y), t))(xs, ys, texels)
+    return jax.vmap(lambda x, y, t: _colour(scene, jnp.stack([x, y]), t))(xs, ys, texels)
 
 
 @compile_once(static=("shape", "supersample", "block_size"))
