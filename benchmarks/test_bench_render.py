@@ -95,9 +95,20 @@ CASES = {effect: Case("jaxtex", _render(effect)) for effect in EFFECTS}
 BUMP = "bump map (texture)"
 
 
+def _random_uv():
+    """As many uv as the render shades the sphere at, drawn uniformly (the same for every alone case)."""
+    return jnp.asarray(np.random.default_rng(2).random((SHAPE[0] * SHAPE[1], 2)), jnp.float32)
+
+
+def _pixels():
+    """Every pixel's (x, y), row by row."""
+    ys, xs = np.mgrid[: SHAPE[0], : SHAPE[1]]
+    return jnp.asarray(np.stack([xs.ravel(), ys.ravel()], axis=-1), jnp.float32)
+
+
 def _bump_lookup_alone(p):
     """The bump map's own lookup, `height_gradient`, at as many uv as the render shades the sphere at."""
-    uv = jnp.asarray(np.random.default_rng(2).random((SHAPE[0] * SHAPE[1], 2)), jnp.float32)
+    uv = _random_uv()
     gradient = jax.jit(jax.vmap(lambda uv: jaxtex.height_gradient(p["height"], uv, wrap="repeat")))
     return common.ready(gradient, uv)
 
@@ -105,7 +116,7 @@ def _bump_lookup_alone(p):
 def _bump_alone(p):
     """The bump map's own work, the lookup and the formula: Blinn's normal from the slopes and the frame."""
     sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
-    uv = jnp.asarray(np.random.default_rng(2).random((SHAPE[0] * SHAPE[1], 2)), jnp.float32)
+    uv = _random_uv()
     points = jax.vmap(sphere.point)(uv)
 
     def one(uv, point):
@@ -119,8 +130,7 @@ def _bump_alone(p):
 def _sphere_footprints(p):
     """The sphere's uv and screen-space Jacobian at every pixel of the scene, by the public API."""
     sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
-    ys, xs = np.mgrid[: SHAPE[0], : SHAPE[1]]
-    pixels = jnp.asarray(np.stack([xs.ravel(), ys.ravel()], axis=-1), jnp.float32)
+    pixels = _pixels()
 
     def uv_of_pixel(xy):
         origin, direction = p["camera"].ray(xy)
@@ -148,8 +158,7 @@ def _mip_lookup_alone(filter, **options):
 def _displacement_alone(p):
     """The displaced sphere's own formulas: the ray march to its surface and its normal there, every pixel."""
     sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
-    ys, xs = np.mgrid[: SHAPE[0], : SHAPE[1]]
-    pixels = jnp.asarray(np.stack([xs.ravel(), ys.ravel()], axis=-1), jnp.float32)
+    pixels = _pixels()
 
     def pixel(camera, xy):
         origin, direction = camera.ray(xy)

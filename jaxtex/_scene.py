@@ -359,7 +359,7 @@ def _prepare(scene: Scene) -> Scene:
 
     def prepared(obj):
         m = obj.material
-        if m.filter.uses_footprint and m.texture is not None and not isinstance(m.texture, MipMap):
+        if _uses_footprint(m) and not isinstance(m.texture, MipMap):
             return eqx.tree_at(lambda o: o.material.texture, obj, build_mipmap(m.texture))
         return obj
 

@@ -188,6 +188,9 @@ def test_material_takes_the_filter_vocabulary():
 # --- probe filters looked up a block at a time ------------------------------------
 
 PROBE_SHAPE = (24, 32)  # 768 pixels: three tiles of `_work.TILE`, the tiled probe loop
+_ys, _xs = np.mgrid[: PROBE_SHAPE[0], : PROBE_SHAPE[1]]
+PROBE_PIXELS = np.stack([_xs.ravel(), _ys.ravel()], -1).astype(np.float64)
+render_pixels = jax.jit(jax.vmap(jaxtex.render_pixel, in_axes=(None, 0)))  # `render_pixel` at each position
 
 
 def _probe_scene(filter):
@@ -205,10 +208,7 @@ def test_probe_filters_looked_up_per_block_are_render_pixel(filter):
     # probes); the values are those of `render_pixel` pixel by pixel, in one block and in
     # `lax.map`'s blocks (the last one padded), float64.
     s = _probe_scene(filter)
-    ys, xs = np.mgrid[: PROBE_SHAPE[0], : PROBE_SHAPE[1]]
-    pixels = jnp.asarray(np.stack([xs.ravel(), ys.ravel()], -1), jnp.float64)
-    expected = np.asarray(jax.jit(jax.vmap(jaxtex.render_pixel, in_axes=(None, 0)))(s, pixels))
-    expected = expected.reshape(PROBE_SHAPE + (3,))
+    expected = np.asarray(render_pixels(s, jnp.asarray(PROBE_PIXELS))).reshape(PROBE_SHAPE + (3,))
     one_block = np.asarray(jaxtex.render(s, PROBE_SHAPE))
     blocks = np.asarray(jaxtex.render(s, PROBE_SHAPE, block_size=300))
     assert np.ptp(expected) > 0.1 and np.all(np.isfinite(expected))
@@ -218,11 +218,9 @@ def test_probe_filters_looked_up_per_block_are_render_pixel(filter):
 
 def test_supersampled_probe_filter_is_the_mean_of_its_rays():
     s = _probe_scene("anisotropic")
-    ys, xs = np.mgrid[: PROBE_SHAPE[0], : PROBE_SHAPE[1]]
-    pixels = np.stack([xs.ravel(), ys.ravel()], -1).astype(np.float64)
     offsets = np.array([[-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]])
-    rays = jnp.asarray((pixels[:, None, :] + offsets[None]).reshape(-1, 2))
-    colours = np.asarray(jax.jit(jax.vmap(jaxtex.render_pixel, in_axes=(None, 0)))(s, rays))
+    rays = jnp.asarray((PROBE_PIXELS[:, None, :] + offsets[None]).reshape(-1, 2))
+    colours = np.asarray(render_pixels(s, rays))
     expected = colours.reshape(-1, 4, 3).mean(axis=1).reshape(PROBE_SHAPE + (3,))
     image = np.asarray(jaxtex.render(s, PROBE_SHAPE, supersample=2))
     np.testing.assert_allclose(image, expected, rtol=1e-12, atol=1e-12)
