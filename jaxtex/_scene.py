@@ -226,7 +226,9 @@ def _hit(camera: PinholeCamera, obj: SceneObject, pixel, ray=None) -> _Hit:
         front = uv_h[2] > 0
         u, v = (safe_divide(c, uv_h[2], where=front) for c in uv_h[:2])
         depth = _projected(pixel_from_uv, (u, v))[2]
-        hit = front & jnp.isfinite(u) & jnp.isfinite(v) & (depth > 0)
+        # The inverse is oriented (a positive multiple c of pixel_from_uv⁻¹), so w = c / depth:
+        # w > 0 is the depth's sign, and the depth is computed only where objects are compared.
+        hit = front & jnp.isfinite(u) & jnp.isfinite(v)
         uv = jnp.stack([u, v])
         return _Hit(depth, hit, uv, obj.surface.point(uv))
     origin, direction = _computed_once(camera.ray(pixel)) if ray is None else ray
@@ -286,16 +288,24 @@ def _mip_lookup(material: Material, footprint):
 def _footprint(camera: PinholeCamera, obj: SceneObject, pixel, hit: _Hit):
     """uv and its exact screen-space Jacobian at `hit`, the footprint a MIP filter takes.
 
-    A plane's uv is a homography of the pixel, differentiated as it stands;
-    a displaced surface's is its march's, differentiated through it. Any
-    other surface's comes from its tangent plane at the hit, spanned by the
+    A plane's uv is a homography G of the pixel, whose Jacobian is in
+    closed form, (G[:2, :2] − uv ⊗ G[2, :2]) / w (`homography_jacobian`, the
+    warp's footprint): forward-mode autodiff of the hit stacked its two
+    tangents into arrays of their own, and the trilinear plane took about
+    1.1× as long. A displaced surface's uv is its march's, differentiated
+    through it. Any other surface's comes from its tangent plane at the hit, spanned by the
     tangents of its `frame` (`hit_uv_jacobian`; the shading's `frame` at the
     same hit is the same computation, which XLA computes once): the
     forward-mode derivative of the whole hit would run the ray and the
     intersection a second time, linearized (docs/performance.md, "Renders").
     """
-    if isinstance(obj.surface, Plane) or obj.material.displacement_height() is not None:
+    if obj.material.displacement_height() is not None:
         return uv_jacobian(lambda p: _hit(camera, obj, p).uv, pixel)
+    if isinstance(obj.surface, Plane):
+        uv_from_pixel = invert_homography(plane_homography(camera, obj.surface))
+        w = _projected(uv_from_pixel, pixel)[2]
+        jac = uv_from_pixel[:2, :2] - jnp.outer(hit.uv, uv_from_pixel[2, :2])
+        return hit.uv, safe_divide(jac, w, where=w > 0)
     R, focal = camera.world_from_camera, camera.focal
     steps = (R[:, 0] / focal[0], R[:, 1] / focal[1])
     offset = hit.point - camera.center
@@ -396,7 +406,8 @@ def _colour(scene: Scene, pixel, texels=None) -> Float[Array, " C"]:
         texel = None if texels is None else texels[k]
         if texel is None and _uses_footprint(obj.material):
             texel = _mip_lookup(obj.material, _computed_once(_footprint(scene.camera, obj, pixel, hit)))
-        closer = hit.hit & (hit.depth < nearest)
+        # Any hit is nearer than none: the first object's depth is not compared.
+        closer = hit.hit if k == 0 else hit.hit & (hit.depth < nearest)
         nearest = jnp.where(closer, hit.depth, nearest)
         colour = jnp.where(closer, _shade(scene, obj, hit, ray[1], texel, channels, dtype), colour)
     return colour

@@ -193,10 +193,10 @@ PROBE_PIXELS = np.stack([_xs.ravel(), _ys.ravel()], -1).astype(np.float64)
 render_pixels = jax.jit(jax.vmap(jaxtex.render_pixel, in_axes=(None, 0)))  # `render_pixel` at each position
 
 
-def _probe_scene(filter):
-    """A floor receding from the camera (footprints from round to 8:1) and a sphere, one probe filter."""
+def _probe_scene(filter, **options):
+    """A floor receding from the camera (footprints from round to 8:1) and a sphere, one MIP filter."""
     camera = jaxtex.PinholeCamera.look_at([0.0, -4.0, 1.0], [0.0, 0.0, 0.0], PROBE_SHAPE, fov_y=50.0)
-    material = jaxtex.Material(texture=TEXTURE, filter=filter, max_anisotropy=8)
+    material = jaxtex.Material(texture=TEXTURE, filter=filter, **options)
     floor = jaxtex.SceneObject(jaxtex.Plane([-4.0, -4.0, -1.0], [8.0, 0.0, 0.0], [0.0, 8.0, 0.0]), material)
     sphere = jaxtex.SceneObject(jaxtex.Sphere([0.5, 0.0, 0.0], 0.8), material)
     return jaxtex.Scene(camera, (sphere, floor), (LIGHT,), ambient=0.1)
@@ -207,7 +207,7 @@ def test_probe_filters_looked_up_per_block_are_render_pixel(filter):
     # `render` looks a probe filter up for a whole block (each tile of pixels its own count of
     # probes); the values are those of `render_pixel` pixel by pixel, in one block and in
     # `lax.map`'s blocks (the last one padded), float64.
-    s = _probe_scene(filter)
+    s = _probe_scene(filter, max_anisotropy=8)
     expected = np.asarray(render_pixels(s, jnp.asarray(PROBE_PIXELS))).reshape(PROBE_SHAPE + (3,))
     one_block = np.asarray(jaxtex.render(s, PROBE_SHAPE))
     blocks = np.asarray(jaxtex.render(s, PROBE_SHAPE, block_size=300))
@@ -217,10 +217,40 @@ def test_probe_filters_looked_up_per_block_are_render_pixel(filter):
 
 
 def test_supersampled_probe_filter_is_the_mean_of_its_rays():
-    s = _probe_scene("anisotropic")
+    s = _probe_scene("anisotropic", max_anisotropy=8)
     offsets = np.array([[-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]])
     rays = jnp.asarray((PROBE_PIXELS[:, None, :] + offsets[None]).reshape(-1, 2))
     colours = np.asarray(render_pixels(s, rays))
     expected = colours.reshape(-1, 4, 3).mean(axis=1).reshape(PROBE_SHAPE + (3,))
     image = np.asarray(jaxtex.render(s, PROBE_SHAPE, supersample=2))
     np.testing.assert_allclose(image, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_plane_footprint_is_the_derivative_of_its_uv():
+    # A plane's footprint is the closed form of its homography's Jacobian; it equals the
+    # forward-mode derivative of the plane's uv through the pixel (float64), and a trilinear
+    # plane's render has the finite differences' gradient in the plane's position.
+    from jaxtex import _scene
+
+    s = _probe_scene("trilinear")
+    camera, floor = s.camera, s.objects[1]
+
+    def closed_form(pixel):
+        return _scene._footprint(camera, floor, pixel, _scene._hit(camera, floor, pixel))
+
+    uv, jac = jax.jit(jax.vmap(closed_form))(jnp.asarray(PROBE_PIXELS))
+    uv_ad, jac_ad = jaxtex.uv_jacobian(lambda p: _scene._hit(camera, floor, p).uv, jnp.asarray(PROBE_PIXELS))
+    assert np.ptp(np.asarray(jac)) > 1e-3
+    np.testing.assert_allclose(uv, uv_ad, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(jac, jac_ad, rtol=1e-10, atol=1e-14)
+
+    def loss(origin):
+        moved = eqx.tree_at(lambda q: q.objects[1].surface.origin, s, origin)
+        return jnp.mean(jaxtex.render(moved, PROBE_SHAPE))
+
+    origin = s.objects[1].surface.origin
+    grad = jax.jit(jax.grad(loss))(origin)
+    step, loss = 1e-6, jax.jit(loss)
+    fd = [(loss(origin.at[i].add(step)) - loss(origin.at[i].add(-step))) / (2 * step) for i in range(3)]
+    assert np.all(np.isfinite(grad)) and np.abs(grad).max() > 1e-3
+    np.testing.assert_allclose(grad, fd, rtol=1e-4, atol=1e-7)
