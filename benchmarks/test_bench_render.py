@@ -27,6 +27,7 @@ import pytest
 from common import Case
 
 import jaxtex
+from jaxtex._footprint import hit_uv_jacobian  # the render's footprint formula, timed alone
 
 SHAPE = (96, 128)
 BASE = "base: texture, diffuse light"
@@ -155,6 +156,43 @@ def _mip_lookup_alone(filter, **options):
     return build
 
 
+def _sphere_hits(p):
+    """The sphere's hit at every pixel of the scene: point, uv and camera depth, by the public API."""
+    sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
+
+    def hit(xy):
+        origin, direction = p["camera"].ray(xy)
+        t, _ = sphere.intersect(origin, direction)
+        point = origin + t * direction
+        return point, sphere.uv(point), t * jnp.dot(direction, p["camera"].world_from_camera[:, 2])
+
+    return jax.jit(jax.vmap(hit))(_pixels())
+
+
+def _mip_filter_alone(filter, **options):
+    """A MIP filter's whole work: the footprint from the sphere's tangent plane at each hit (the
+    render's formula, `hit_uv_jacobian`), the pyramid of the texture and the lookup there."""
+
+    def build(p):
+        camera = p["camera"]
+        sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
+        R, focal = camera.world_from_camera, camera.focal
+        steps = (R[:, 0] / focal[0], R[:, 1] / focal[1])
+
+        def footprint(point, uv, depth):
+            _, p_u, p_v = sphere.frame(point, uv)
+            return hit_uv_jacobian((p_u, p_v), point - camera.center, depth, steps)
+
+        def work(texture, point, uv, depth):
+            jac = jax.vmap(footprint)(point, uv, depth)
+            mipmap = jaxtex.build_mipmap(texture)
+            return jaxtex.sample_mipmap(mipmap, uv, jac, filter=filter, wrap="repeat", **options)
+
+        return common.ready(jax.jit(work), p["texture"], *_sphere_hits(p))
+
+    return build
+
+
 def _displacement_alone(p):
     """The displaced sphere's own formulas: the ray march to its surface and its normal there, every pixel."""
     sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
@@ -191,8 +229,12 @@ ALONE_CASES = {
     "displacement march and normal alone": Case("jaxtex", _displacement_alone),
     TRILINEAR: CASES[TRILINEAR],
     "trilinear pyramid and lookup alone": Case("jaxtex", _mip_lookup_alone("trilinear")),
+    "trilinear footprint, pyramid and lookup alone": Case("jaxtex", _mip_filter_alone("trilinear")),
     EWA: CASES[EWA],
     "ewa pyramid and lookup alone (max 8)": Case("jaxtex", _mip_lookup_alone("ewa", max_anisotropy=8)),
+    "ewa footprint, pyramid and lookup alone (max 8)": Case(
+        "jaxtex", _mip_filter_alone("ewa", max_anisotropy=8)
+    ),
 }
 
 VIEW = (192, 256)
@@ -288,8 +330,9 @@ def main():
             "alone and with Blinn's normal (`bump_normal`, from the sphere's `frame` at the same uv); "
             "`intersect_displaced` (64 march steps, 10 bisections) with `displaced_normal`; the MIP "
             "filters' pyramid of the texture (`build_mipmap`, as the render builds it) and `sample_mipmap` "
-            "at the sphere's uv and screen-space Jacobian at every pixel. What an effect adds to the render "
-            "is its row less the base's.")
+            "at the sphere's uv and screen-space Jacobian at every pixel, the Jacobian given, or computed "
+            "as the render computes it (from the sphere's tangent plane at its hits, given). What an effect "
+            "adds to the render is its row less the base's.")
     lines += [""] + common.compare(title, problem(), ALONE_CASES, alone_check, rounds=args.rounds,
                                    baseline=BASE, unit="base", note=note)  # fmt: skip
     view = view_problem()
