@@ -320,7 +320,7 @@ QUICK = (BASE, "bump map (texture)", "trilinear filtering")  # --quick's cases (
 
 
 def main():
-    args = common.script_args(__doc__.split("\n")[0])
+    args = common.script_args(__doc__.split("\n")[0], full_rounds=25)  # ms-scale cases: many rounds are cheap
     cases = {name: case for name, case in CASES.items() if not args.quick or name in QUICK}
     title = f"{SHAPE[0]}×{SHAPE[1]} pixels: a textured sphere over a textured plane, one point light"
     lines = common.compare(title, problem(), cases, check, rounds=args.rounds, baseline=BASE, unit="base")
