@@ -124,6 +124,29 @@ def dot_kernel(a: Float[ArrayLike, "... n"], b: Float[ArrayLike, "... n"]) -> Fl
     return jnp.dot(ab, jnp.ones(ab.shape[-1], ab.dtype), precision="highest")
 
 
+def any_computed(*flags: Bool[ArrayLike, "..."]) -> Bool[Array, "..."]:
+    """Whether any of the flags holds, computed once for all the mask's consumers.
+
+    A mask behind a costly chain (a surface's roots, a homography's
+    division), read by a lookup's kernel for its select: as `a | b` XLA:CPU
+    fuses the whole chain into that kernel and runs it there again. As the
+    flags' sum by `dot_kernel`, a reduction, it has a kernel of its own
+    (docs/performance.md, "Renders"). Exact: a sum of a few ones.
+    """
+    return _flag_sum(flags) > 0
+
+
+def all_computed(*flags: Bool[ArrayLike, "..."]) -> Bool[Array, "..."]:
+    """Whether all of the flags hold, computed once for all the mask's consumers (`any_computed`)."""
+    return _flag_sum(flags) >= len(flags)
+
+
+def _flag_sum(flags):
+    stacked = jnp.stack(jnp.broadcast_arrays(*flags), axis=-1).astype(jnp.result_type(float))
+    # `dot_kernel`'s product with ones (the flags are their own products).
+    return jnp.dot(stacked, jnp.ones(len(flags), stacked.dtype), precision="highest")
+
+
 def matvec(
     m: Float[ArrayLike, "... m n"],
     v: Float[ArrayLike, "... n"],

@@ -34,7 +34,7 @@ from ._envmap import reflect, sample_latlong
 from ._filters import AbstractFilter, resolve_filter, sample_mipmap
 from ._footprint import hit_uv_jacobian, uv_jacobian
 from ._mipmap import MipMap, build_mipmap
-from ._numerics import dot, safe_divide
+from ._numerics import all_computed, dot, safe_divide
 from ._projective import invert_homography
 from ._sampling import WRAPS, check_image, sample
 from ._shading import bump_normal, height_gradient, phong
@@ -228,7 +228,7 @@ def _hit(camera: PinholeCamera, obj: SceneObject, pixel, ray=None) -> _Hit:
         depth = _projected(pixel_from_uv, (u, v))[2]
         # The inverse is oriented (a positive multiple c of pixel_from_uv⁻¹), so w = c / depth:
         # w > 0 is the depth's sign, and the depth is computed only where objects are compared.
-        hit = front & jnp.isfinite(u) & jnp.isfinite(v)
+        hit = all_computed(front, jnp.isfinite(u), jnp.isfinite(v))
         uv = jnp.stack([u, v])
         return _Hit(depth, hit, uv, obj.surface.point(uv))
     origin, direction = _computed_once(camera.ray(pixel)) if ray is None else ray

@@ -43,8 +43,8 @@ from jaxtyping import Array, ArrayLike, Bool, Float
 
 from ._checks import as_float_array, as_shaped, check_shape
 from ._numerics import (
+    any_computed,
     dot,
-    dot_kernel,
     matvec,
     safe_arctan2,
     safe_divide,
@@ -126,16 +126,14 @@ def _solve_quadratic(a, b, c):
 def _pick_root(t_near, t_far, near_ok, far_ok):
     """The nearest acceptable root: (t, hit); t = 0 where there is none.
 
-    hit, either root acceptable, is the sum of the two flags by `dot_kernel`,
-    which XLA:CPU computes in a kernel of its own. As `near_ok | far_ok` it
-    fused the whole intersection, square root and all, into each consumer
-    of the mask: a render's lookup kernel computed it again for the
-    background's select, and a trilinear sphere took 1.2× and a cylinder
-    1.25× as long (docs/performance.md, "Renders").
+    hit, either root acceptable, is `any_computed`: as `near_ok | far_ok`
+    XLA:CPU fused the whole intersection, square root and all, into each
+    consumer of the mask. A render's lookup kernel computed it again for
+    the background's select, and a trilinear sphere took 1.2× and a
+    cylinder 1.25× as long (docs/performance.md, "Renders").
     """
     t = jnp.where(near_ok, t_near, jnp.where(far_ok, t_far, 0.0))
-    flags = jnp.stack([near_ok, far_ok]).astype(t.dtype)
-    return t, dot_kernel(flags, jnp.ones(2, t.dtype)) > 0
+    return t, any_computed(near_ok, far_ok)
 
 
 class AbstractSurface(eqx.Module):

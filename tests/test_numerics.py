@@ -5,7 +5,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxtex._numerics import arctan2_polynomial, dot, dot_kernel, matvec, safe_arctan2
+from jaxtex._numerics import (
+    all_computed,
+    any_computed,
+    arctan2_polynomial,
+    dot,
+    dot_kernel,
+    matvec,
+    safe_arctan2,
+)
 
 
 def _ulps(approx, exact):
@@ -73,6 +81,21 @@ def test_dot_and_matvec_are_the_products():
     np.testing.assert_allclose(products, np.einsum("bij,bj->bi", m, a), rtol=1e-13)
     np.testing.assert_allclose(offset, np.einsum("bij,bj->bi", m, a - b), rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(by_vmap, by_broadcast, rtol=1e-15)
+
+
+def test_computed_masks_are_any_and_all_of_their_flags():
+    # Every combination of three flags, one of them broadcast; jitted and vmapped alike.
+    flags = np.array(np.meshgrid([False, True], [False, True], [False, True])).reshape(3, -1)
+    a, b, c = flags
+    masks = jax.jit(lambda a, b, c: (any_computed(a, b, c), all_computed(a, b, c), all_computed(a, True)))
+    by_any, by_all, by_all_broadcast = (np.asarray(m) for m in masks(a, b, c))
+    np.testing.assert_array_equal(by_any, a | b | c)
+    np.testing.assert_array_equal(by_all, a & b & c)
+    np.testing.assert_array_equal(by_all_broadcast, a)
+    assert by_any.dtype == bool and by_all.dtype == bool
+    vmapped = jax.vmap(lambda a, b, c: (any_computed(a, b, c), all_computed(a, b, c)))(a, b, c)
+    np.testing.assert_array_equal(vmapped[0], by_any)
+    np.testing.assert_array_equal(vmapped[1], by_all)
 
 
 def test_dot_kernel_is_the_product_and_differentiates():
