@@ -30,6 +30,7 @@ import jaxtex
 from jaxtex._footprint import hit_uv_jacobian  # the render's footprint formula, timed alone
 
 SHAPE = (96, 128)
+SPHERE = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)  # the scene's sphere, whose hits the alone cases take
 BASE = "base: texture, diffuse light"
 EFFECTS = (BASE, "specular", "bump map (texture)", "displacement", "environment reflection",
            "trilinear filtering", "ewa filtering (max 8)", "supersample 2×2")  # fmt: skip
@@ -72,8 +73,7 @@ def _effects(p):
 def _render(effect):
     def build(p):
         material, scene_options, supersample = _effects(p)[effect]
-        sphere = jaxtex.SceneObject(jaxtex.Sphere([0.0, 0.0, 0.0], 1.0),
-                                    jaxtex.Material(texture=p["texture"], **material))  # fmt: skip
+        sphere = jaxtex.SceneObject(SPHERE, jaxtex.Material(texture=p["texture"], **material))
         floor = jaxtex.SceneObject(jaxtex.Plane([-4.0, -4.0, -1.0], [8.0, 0.0, 0.0], [0.0, 8.0, 0.0]),
                                    jaxtex.Material(texture=p["texture"]))  # fmt: skip
         scene = jaxtex.Scene(p["camera"], (sphere, floor), (p["light"],), ambient=0.1, **scene_options)
@@ -116,29 +116,32 @@ def _bump_lookup_alone(p):
 
 def _bump_alone(p):
     """The bump map's own work, the lookup and the formula: Blinn's normal from the slopes and the frame."""
-    sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
     uv = _random_uv()
-    points = jax.vmap(sphere.point)(uv)
+    points = jax.vmap(SPHERE.point)(uv)
 
     def one(uv, point):
-        normal, p_u, p_v = sphere.frame(point, uv)
+        normal, p_u, p_v = SPHERE.frame(point, uv)
         b_u, b_v = jaxtex.height_gradient(p["height"], uv, wrap="repeat")
         return jaxtex.bump_normal(normal, p_u, p_v, 0.01 * b_u, 0.01 * b_v)
 
     return common.ready(jax.jit(jax.vmap(one)), uv, points)
 
 
+def _sphere_hit(camera, xy):
+    """The sphere's hit through pixel `xy`, by the public API: its point, uv and camera depth."""
+    origin, direction = camera.ray(xy)
+    t, _ = SPHERE.intersect(origin, direction)
+    point = origin + t * direction
+    return point, SPHERE.uv(point), t * jnp.dot(direction, camera.world_from_camera[:, 2])
+
+
 def _sphere_footprints(p):
-    """The sphere's uv and screen-space Jacobian at every pixel of the scene, by the public API."""
-    sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
-    pixels = _pixels()
+    """The sphere's uv and screen-space Jacobian at every pixel of the scene, by forward-mode autodiff."""
 
     def uv_of_pixel(xy):
-        origin, direction = p["camera"].ray(xy)
-        t, _ = sphere.intersect(origin, direction)
-        return sphere.uv(origin + t * direction)
+        return _sphere_hit(p["camera"], xy)[1]
 
-    return jax.jit(jaxtex.uv_jacobian, static_argnums=0)(uv_of_pixel, pixels)
+    return jax.jit(jaxtex.uv_jacobian, static_argnums=0)(uv_of_pixel, _pixels())
 
 
 def _mip_lookup_alone(filter, **options):
@@ -156,31 +159,17 @@ def _mip_lookup_alone(filter, **options):
     return build
 
 
-def _sphere_hits(p):
-    """The sphere's hit at every pixel of the scene: point, uv and camera depth, by the public API."""
-    sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
-
-    def hit(xy):
-        origin, direction = p["camera"].ray(xy)
-        t, _ = sphere.intersect(origin, direction)
-        point = origin + t * direction
-        return point, sphere.uv(point), t * jnp.dot(direction, p["camera"].world_from_camera[:, 2])
-
-    return jax.jit(jax.vmap(hit))(_pixels())
-
-
 def _mip_filter_alone(filter, **options):
     """A MIP filter's whole work: the footprint from the sphere's tangent plane at each hit (the
     render's formula, `hit_uv_jacobian`), the pyramid of the texture and the lookup there."""
 
     def build(p):
         camera = p["camera"]
-        sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
         R, focal = camera.world_from_camera, camera.focal
         steps = (R[:, 0] / focal[0], R[:, 1] / focal[1])
 
         def footprint(point, uv, depth):
-            _, p_u, p_v = sphere.frame(point, uv)
+            _, p_u, p_v = SPHERE.frame(point, uv)
             return hit_uv_jacobian((p_u, p_v), point - camera.center, depth, steps)
 
         def work(texture, point, uv, depth):
@@ -188,21 +177,21 @@ def _mip_filter_alone(filter, **options):
             mipmap = jaxtex.build_mipmap(texture)
             return jaxtex.sample_mipmap(mipmap, uv, jac, filter=filter, wrap="repeat", **options)
 
-        return common.ready(jax.jit(work), p["texture"], *_sphere_hits(p))
+        hits = jax.jit(jax.vmap(lambda xy: _sphere_hit(camera, xy)))(_pixels())
+        return common.ready(jax.jit(work), p["texture"], *hits)
 
     return build
 
 
 def _displacement_alone(p):
     """The displaced sphere's own formulas: the ray march to its surface and its normal there, every pixel."""
-    sphere = jaxtex.Sphere([0.0, 0.0, 0.0], 1.0)
     pixels = _pixels()
 
     def pixel(camera, xy):
         origin, direction = camera.ray(xy)
-        t, hit = jaxtex.intersect_displaced(sphere, ripple, RIPPLE_BOUND, origin, direction)
-        uv = sphere.uv(origin + t * direction)
-        return jnp.where(hit, 1.0, 0.0) * jaxtex.displaced_normal(sphere, ripple, uv)
+        t, hit = jaxtex.intersect_displaced(SPHERE, ripple, RIPPLE_BOUND, origin, direction)
+        uv = SPHERE.uv(origin + t * direction)
+        return jnp.where(hit, 1.0, 0.0) * jaxtex.displaced_normal(SPHERE, ripple, uv)
 
     march = jax.jit(jax.vmap(pixel, in_axes=(None, 0)))
     return common.ready(march, p["camera"], pixels)
