@@ -166,10 +166,10 @@ class AbstractSurface(eqx.Module):
     ) -> tuple[Float[Array, "3"], Float[Array, "3"], Float[Array, "3"]]:
         """(normal, ∂P/∂u, ∂P/∂v) at a point of the surface whose uv is `uv = self.uv(point)`.
 
-        The same values as `normal(uv)` and `tangents(uv)`. A sphere computes
-        them from the point, without the four sines and cosines of uv, which
-        XLA:CPU runs per element through a scalar routine (docs/performance.md,
-        "Renders"); a render has the point at hand.
+        The same values as `normal(uv)` and `tangents(uv)`. A sphere and a
+        cylinder compute them from the point, without the sines and cosines of
+        uv, which XLA:CPU runs per element through a scalar routine
+        (docs/performance.md, "Renders"); a render has the point at hand.
         """
         return self.normal(uv), *self.tangents(uv)
 
@@ -317,6 +317,19 @@ class Cylinder(AbstractSurface):
         p_u = TWO_PI * self.radius * jnp.stack([-jnp.sin(phi), jnp.cos(phi), zero])
         p_v = jnp.stack([zero, zero, -self.height * jnp.ones_like(phi)])
         return matvec(self.world_from_local, p_u), matvec(self.world_from_local, p_v)
+
+    def frame(self, point, uv):
+        # With the local point q and ρ = |(q_x, q_y)| (r on the surface): uv's angle has
+        # (cos φ, sin φ) = (q_x, q_y) / ρ, and (1, 0) on the axis, where `uv` takes φ = 0.
+        as_shaped("uv", uv, (2,))
+        x, y, _ = self._local(point)
+        rho = safe_sqrt(x * x + y * y)
+        cos_phi, sin_phi = safe_divide(x, rho, fallback=1.0), safe_divide(y, rho)
+        zero = jnp.zeros_like(x)
+        normal = matvec(self.world_from_local, jnp.stack([cos_phi, sin_phi, zero]))
+        p_u = matvec(self.world_from_local, TWO_PI * self.radius * jnp.stack([-sin_phi, cos_phi, zero]))
+        p_v = matvec(self.world_from_local, jnp.stack([zero, zero, -self.height * jnp.ones_like(x)]))
+        return normal, p_u, p_v
 
     def intersect(self, origin, direction, *, t_min=0.0):
         o = self._local(origin, "origin")
