@@ -118,10 +118,14 @@ def dot_kernel(a: Float[ArrayLike, "... n"], b: Float[ArrayLike, "... n"]) -> Fl
     rewritten into a reduction that XLA:CPU keeps in a loop kernel of its
     own (docs/performance.md, "Reductions as kernels of their own").
     """
-    a, b = jnp.asarray(a), jnp.asarray(b)
-    ab = a * b
+    return sum_kernel(jnp.asarray(a) * jnp.asarray(b))
+
+
+def sum_kernel(x: Float[ArrayLike, "... n"]) -> Float[Array, "..."]:
+    """The sum over the last axis as a product with a vector of ones, computed once (`dot_kernel`)."""
+    x = jnp.asarray(x)
     # HIGHEST: a float32 dot may otherwise run in TF32 or bfloat16 passes on a GPU or TPU.
-    return jnp.dot(ab, jnp.ones(ab.shape[-1], ab.dtype), precision="highest")
+    return jnp.dot(x, jnp.ones(x.shape[-1], x.dtype), precision="highest")
 
 
 def any_computed(*flags: Bool[ArrayLike, "..."]) -> Bool[Array, "..."]:
@@ -130,7 +134,7 @@ def any_computed(*flags: Bool[ArrayLike, "..."]) -> Bool[Array, "..."]:
     A mask behind a costly chain (a surface's roots, a homography's
     division), read by a lookup's kernel for its select: as `a | b` XLA:CPU
     fuses the whole chain into that kernel and runs it there again. As the
-    flags' sum by `dot_kernel`, a reduction, it has a kernel of its own
+    flags' sum by `sum_kernel`, a reduction, it has a kernel of its own
     (docs/performance.md, "Renders"). Exact: a sum of a few ones.
     """
     return _flag_sum(flags) > 0
@@ -142,9 +146,7 @@ def all_computed(*flags: Bool[ArrayLike, "..."]) -> Bool[Array, "..."]:
 
 
 def _flag_sum(flags):
-    stacked = jnp.stack(jnp.broadcast_arrays(*flags), axis=-1).astype(jnp.result_type(float))
-    # `dot_kernel`'s product with ones (the flags are their own products).
-    return jnp.dot(stacked, jnp.ones(len(flags), stacked.dtype), precision="highest")
+    return sum_kernel(jnp.stack(jnp.broadcast_arrays(*flags), axis=-1).astype(jnp.result_type(float)))
 
 
 def matvec(

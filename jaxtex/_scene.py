@@ -294,10 +294,11 @@ def _footprint(camera: PinholeCamera, obj: SceneObject, pixel, hit: _Hit):
     tangents into arrays of their own, and the trilinear plane took about
     1.1× as long. A displaced surface's uv is its march's, differentiated
     through it. Any other surface's comes from its tangent plane at the
-    hit, spanned by the tangents of its `frame` (`hit_uv_jacobian`; the shading's `frame` at the
-    same hit is the same computation, which XLA computes once): the
-    forward-mode derivative of the whole hit would run the ray and the
-    intersection a second time, linearized (docs/performance.md, "Renders").
+    hit, spanned by the tangents of its `frame` (`hit_uv_jacobian`; the
+    shading's `frame` at the same hit is the same computation, which XLA
+    computes once): the forward-mode derivative of the whole hit would run
+    the ray and the intersection a second time, linearized
+    (docs/performance.md, "Renders").
     """
     if obj.material.displacement_height() is not None:
         return uv_jacobian(lambda p: _hit(camera, obj, p).uv, pixel)

@@ -45,7 +45,6 @@ from ._checks import as_float_array, as_shaped, check_shape
 from ._numerics import (
     any_computed,
     dot,
-    dot_kernel,
     matvec,
     safe_arctan2,
     safe_divide,
@@ -53,6 +52,7 @@ from ._numerics import (
     safe_normalize,
     safe_sqrt,
     stack_computed,
+    sum_kernel,
 )
 
 TWO_PI = 2 * math.pi
@@ -132,14 +132,13 @@ def _pick_root(t_near, t_far, near_ok, far_ok):
     consumer of the mask. A render's lookup kernel computed it again for
     the background's select, and a trilinear sphere took 1.2× and a
     cylinder 1.25× as long. Likewise t is the sum of the two candidates
-    (at most one of them nonzero, so the sum is exact) by `dot_kernel`:
+    (at most one of them nonzero, so the sum is exact) by `sum_kernel`:
     as nested selects, the choice was fused into each of t's consumers (the
     point, its uv, the frame, the footprint), and a lit scene took up to
     1.3× as long (docs/performance.md, "Renders").
     """
-    first, second = near_ok, ~near_ok & far_ok
-    candidates = jnp.stack([jnp.where(first, t_near, 0.0), jnp.where(second, t_far, 0.0)])
-    return dot_kernel(candidates, jnp.ones(2, candidates.dtype)), any_computed(near_ok, far_ok)
+    candidates = jnp.stack([jnp.where(near_ok, t_near, 0.0), jnp.where(~near_ok & far_ok, t_far, 0.0)])
+    return sum_kernel(candidates), any_computed(near_ok, far_ok)
 
 
 class AbstractSurface(eqx.Module):

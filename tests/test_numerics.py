@@ -13,6 +13,7 @@ from jaxtex._numerics import (
     dot_kernel,
     matvec,
     safe_arctan2,
+    sum_kernel,
 )
 
 
@@ -109,3 +110,7 @@ def test_dot_kernel_is_the_product_and_differentiates():
     # ∂(a · b)/∂a = b, float64, and float32 stays float32.
     np.testing.assert_allclose(jax.grad(lambda a: dot_kernel(a, b[0]))(a[0]), b[0], rtol=1e-15)
     assert dot_kernel(a.astype(np.float32), b.astype(np.float32)).dtype == jnp.float32
+    # The sum it is built on: over the last axis, batched and vmapped alike.
+    sums = jax.jit(lambda a: (sum_kernel(a), jax.vmap(sum_kernel)(a)))(a)
+    np.testing.assert_allclose(sums[0], a.sum(axis=-1), rtol=1e-13)
+    np.testing.assert_allclose(sums[1], sums[0], rtol=1e-15)
